@@ -1,1 +1,4 @@
-//! File formats and the dataset store.
+//! File formats and the dataset store: PLY, the UTIn3D session layout, trajectory formats
+//! (loc_pose.ply, TUM) and configuration files.
+
+pub mod ply;

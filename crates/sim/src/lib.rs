@@ -1,5 +1,2 @@
-//! The foresee simulator: a building, crowds of Flow Followers, a Jackal-like robot and a
-//! spinning 32-beam lidar whose columns fire at their own times (real motion distortion),
-//! with per-point ground-truth categories.
-
-pub mod geom;
+//! The foresee simulator: a building, crowds of Flow Followers and a Jackal-like robot.
+//! The lidar and the geometry it sees live in `foresee-lidar`.

@@ -1,0 +1,1 @@
+//! PLY reading and writing.
