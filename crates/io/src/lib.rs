@@ -1,4 +1,8 @@
 //! File formats and the dataset store: PLY, the UTIn3D session layout, trajectory formats
 //! (loc_pose.ply, TUM) and configuration files.
 
+pub mod atomic;
 pub mod ply;
+pub mod store;
+
+pub use store::{Dataset, FrameEntry, Session, StoreError};
