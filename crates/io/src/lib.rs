@@ -4,5 +4,6 @@
 pub mod atomic;
 pub mod ply;
 pub mod store;
+pub mod tum;
 
 pub use store::{Dataset, FrameEntry, Session, StoreError};
