@@ -2,6 +2,7 @@
 //! (loc_pose.ply, TUM) and configuration files.
 
 pub mod atomic;
+pub mod config;
 pub mod ply;
 pub mod store;
 pub mod tum;
