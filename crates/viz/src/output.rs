@@ -1,0 +1,126 @@
+//! PNG and animated GIF files, written atomically (temporary name, then rename).
+
+use crate::canvas::Canvas;
+use std::path::{Path, PathBuf};
+
+/// Why a picture cannot be written.
+#[derive(Debug, thiserror::Error)]
+pub enum VizError {
+    /// File system error.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Encoder error.
+    #[error("{path}: cannot encode: {reason}")]
+    Encode {
+        /// The file.
+        path: PathBuf,
+        /// The encoder's message.
+        reason: String,
+    },
+    /// Frames of a GIF differ in size or there is none.
+    #[error("{path}: {reason}")]
+    Frames {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+fn tmp_of(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!("{name}.tmp-{}", std::process::id()))
+}
+
+fn finish(path: &Path, tmp: &Path, result: Result<(), VizError>) -> Result<(), VizError> {
+    match result.and_then(|()| std::fs::rename(tmp, path).map_err(|source| VizError::Io { path: path.to_path_buf(), source })) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(tmp);
+            Err(e)
+        }
+    }
+}
+
+fn create_parent(path: &Path) -> Result<(), VizError> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|source| VizError::Io { path: parent.to_path_buf(), source })?;
+    }
+    Ok(())
+}
+
+/// Saves a canvas as PNG.
+pub fn save_png(path: &Path, canvas: &Canvas) -> Result<(), VizError> {
+    create_parent(path)?;
+    let tmp = tmp_of(path);
+    let result = image::save_buffer_with_format(
+        &tmp,
+        &canvas.pixels,
+        canvas.width(),
+        canvas.height(),
+        image::ExtendedColorType::Rgb8,
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| VizError::Encode { path: path.to_path_buf(), reason: e.to_string() });
+    finish(path, &tmp, result)
+}
+
+/// Saves frames as a looping animated GIF, `delay_cs` hundredths of a second per frame.
+pub fn save_gif(path: &Path, frames: &[Canvas], delay_cs: u16) -> Result<(), VizError> {
+    let Some(first) = frames.first() else {
+        return Err(VizError::Frames { path: path.to_path_buf(), reason: "no frame to write".into() });
+    };
+    let (w, h) = (first.width(), first.height());
+    if w > u16::MAX as u32 || h > u16::MAX as u32 {
+        return Err(VizError::Frames { path: path.to_path_buf(), reason: format!("{w}×{h} is too large for GIF") });
+    }
+    if let Some(i) = frames.iter().position(|f| f.width() != w || f.height() != h) {
+        return Err(VizError::Frames { path: path.to_path_buf(), reason: format!("frame {i} differs in size from frame 0") });
+    }
+    create_parent(path)?;
+    let tmp = tmp_of(path);
+    let result = (|| {
+        let enc_err = |e: gif::EncodingError| VizError::Encode { path: path.to_path_buf(), reason: e.to_string() };
+        let file = std::fs::File::create(&tmp).map_err(|source| VizError::Io { path: tmp.clone(), source })?;
+        let mut enc = gif::Encoder::new(std::io::BufWriter::new(file), w as u16, h as u16, &[]).map_err(enc_err)?;
+        enc.set_repeat(gif::Repeat::Infinite).map_err(enc_err)?;
+        for f in frames {
+            let mut frame = gif::Frame::from_rgb_speed(w as u16, h as u16, &f.pixels, 10);
+            frame.delay = delay_cs;
+            enc.write_frame(&frame).map_err(enc_err)?;
+        }
+        Ok(())
+    })();
+    finish(path, &tmp, result)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::{Rgb, View};
+
+    #[test]
+    fn png_and_gif_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let view = View { x_min: 0.0, y_min: 0.0, px_per_m: 10.0, width: 40, height: 30 };
+        let mut a = Canvas::new(view, Rgb::WHITE);
+        a.disk(2.0, 1.5, 0.5, Rgb::PERSON);
+        let p = dir.path().join("a.png");
+        save_png(&p, &a).unwrap();
+        let img = image::open(&p).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (40, 30));
+        assert_eq!(img.get_pixel(20, 15).0, Rgb::PERSON.0);
+        let g = dir.path().join("a.gif");
+        save_gif(&g, &[a.clone(), Canvas::new(view, Rgb::BLACK)], 10).unwrap();
+        assert!(std::fs::read(&g).unwrap().starts_with(b"GIF89a"));
+        let other = Canvas::new(View { width: 10, ..view }, Rgb::WHITE);
+        assert!(save_gif(&g, &[a, other], 10).is_err());
+        assert!(std::fs::read(&g).unwrap().starts_with(b"GIF89a"), "old file kept");
+    }
+}
