@@ -1,0 +1,208 @@
+//! Binary decoding: fixed-stride columns straight from the byte buffer, and a row walker
+//! for elements with list properties.
+
+use super::column::each_variant;
+use super::{Column, ElementDef, ListColumn, PlyError, PropertyKind, ScalarType, Table};
+use std::path::Path;
+
+/// A scalar decodable from `N` bytes at a fixed offset of a row.
+trait Bin: Copy + Default {
+    /// The value at `row[offset..]`, or the default when the row is too short (which the
+    /// callers rule out beforehand; the fallback only keeps the hot loop panic-free).
+    fn at(row: &[u8], offset: usize, big: bool) -> Self;
+}
+
+macro_rules! bin_impls {
+    ($($t:ty, $n:literal);*) => {$(
+        impl Bin for $t {
+            #[inline(always)]
+            fn at(row: &[u8], offset: usize, big: bool) -> Self {
+                match row.get(offset..).and_then(|r| r.first_chunk::<$n>()) {
+                    Some(b) if big => <$t>::from_be_bytes(*b),
+                    Some(b) => <$t>::from_le_bytes(*b),
+                    None => <$t>::default(),
+                }
+            }
+        }
+    )*};
+}
+bin_impls!(i8, 1; u8, 1; i16, 2; u16, 2; i32, 4; u32, 4; f32, 4; f64, 8);
+
+/// Decodes the column at `offset` of every `stride`-byte row of `data`.
+fn strided<T: Bin>(data: &[u8], stride: usize, offset: usize, big: bool) -> Vec<T> {
+    if stride == 0 {
+        return Vec::new();
+    }
+    // Two loops so that the byte order is not tested per value.
+    if big {
+        data.chunks_exact(stride).map(|row| T::at(row, offset, true)).collect()
+    } else {
+        data.chunks_exact(stride).map(|row| T::at(row, offset, false)).collect()
+    }
+}
+
+fn strided_column(ty: ScalarType, data: &[u8], stride: usize, offset: usize, big: bool) -> Column {
+    match ty {
+        ScalarType::I8 => Column::I8(strided(data, stride, offset, big)),
+        ScalarType::U8 => Column::U8(strided(data, stride, offset, big)),
+        ScalarType::I16 => Column::I16(strided(data, stride, offset, big)),
+        ScalarType::U16 => Column::U16(strided(data, stride, offset, big)),
+        ScalarType::I32 => Column::I32(strided(data, stride, offset, big)),
+        ScalarType::U32 => Column::U32(strided(data, stride, offset, big)),
+        ScalarType::F32 => Column::F32(strided(data, stride, offset, big)),
+        ScalarType::F64 => Column::F64(strided(data, stride, offset, big)),
+    }
+}
+
+/// Appends the value stored in `bytes` (exactly one value of the column's type).
+fn push_bytes(column: &mut Column, bytes: &[u8], big: bool) {
+    each_variant!(Column, column, v => v.push(Bin::at(bytes, 0, big)))
+}
+
+/// A list length prefix as a signed integer.
+fn count_value(ty: ScalarType, bytes: &[u8], big: bool) -> i64 {
+    match ty {
+        ScalarType::I8 => i8::at(bytes, 0, big).into(),
+        ScalarType::U8 => u8::at(bytes, 0, big).into(),
+        ScalarType::I16 => i16::at(bytes, 0, big).into(),
+        ScalarType::U16 => u16::at(bytes, 0, big).into(),
+        ScalarType::I32 => i32::at(bytes, 0, big).into(),
+        ScalarType::U32 => u32::at(bytes, 0, big).into(),
+        // The header parser refuses float length types.
+        ScalarType::F32 | ScalarType::F64 => -1,
+    }
+}
+
+/// Walks the rows of an element with list properties, calling `visit(property, row, bytes)`
+/// for every scalar value or list item, and returns the element's length in bytes.
+/// For a list, `visit` first gets the whole list (`bytes` = all items) with `is_list` set.
+fn walk<F>(data: &[u8], def: &ElementDef, big: bool, path: &Path, mut visit: F) -> Result<usize, PlyError>
+where
+    F: FnMut(usize, &[u8]),
+{
+    let mut pos = 0usize;
+    let truncated = |row: u64, need: usize| PlyError::Truncated {
+        path: path.to_path_buf(),
+        element: def.name.clone(),
+        row,
+        expected_bytes: need as u64,
+        available_bytes: data.len() as u64,
+    };
+    for row in 0..def.count {
+        for (p, prop) in def.properties.iter().enumerate() {
+            let len = match prop.kind {
+                PropertyKind::Scalar(t) => t.size(),
+                PropertyKind::List { count, item } => {
+                    let end = pos + count.size();
+                    let prefix = data.get(pos..end).ok_or_else(|| truncated(row, end))?;
+                    let n = count_value(count, prefix, big);
+                    if n < 0 {
+                        return Err(PlyError::InvalidListLength {
+                            path: path.to_path_buf(),
+                            element: def.name.clone(),
+                            row,
+                            property: prop.name.clone(),
+                            value: n,
+                        });
+                    }
+                    pos = end;
+                    // n < 2^32 and item size <= 8: no overflow on 64-bit targets.
+                    (n as usize).saturating_mul(item.size())
+                }
+            };
+            let end = pos.saturating_add(len);
+            let bytes = data.get(pos..end).ok_or_else(|| truncated(row, end))?;
+            visit(p, bytes);
+            pos = end;
+        }
+    }
+    Ok(pos)
+}
+
+/// Length in bytes of an element whose data starts at `data[0]` (`data` runs to the end of
+/// the file), checking that it fits.
+pub(crate) fn element_len(data: &[u8], def: &ElementDef, big: bool, path: &Path) -> Result<usize, PlyError> {
+    match def.fixed_stride() {
+        Some(stride) => {
+            let need = def.count.saturating_mul(stride as u64);
+            let available = data.len() as u64;
+            if need > available {
+                return Err(PlyError::Truncated {
+                    path: path.to_path_buf(),
+                    element: def.name.clone(),
+                    row: available / stride as u64,
+                    expected_bytes: need,
+                    available_bytes: available,
+                });
+            }
+            Ok(need as usize)
+        }
+        None => walk(data, def, big, path, |_, _| {}),
+    }
+}
+
+/// Decodes the properties flagged in `selected` from the element bytes `data` (exactly the
+/// element, as measured by [`element_len`]).
+pub(crate) fn decode(
+    data: &[u8],
+    def: &ElementDef,
+    selected: &[bool],
+    big: bool,
+    path: &Path,
+) -> Result<Table, PlyError> {
+    let rows = usize::try_from(def.count).unwrap_or(usize::MAX);
+    let mut table = Table::new(def.name.clone(), rows);
+    let is_selected = |p: usize| selected.get(p).copied().unwrap_or(false);
+    if let Some(stride) = def.fixed_stride() {
+        let mut offset = 0;
+        for (p, prop) in def.properties.iter().enumerate() {
+            if let PropertyKind::Scalar(t) = prop.kind {
+                if is_selected(p) {
+                    table.columns.push((prop.name.clone(), strided_column(t, data, stride, offset, big)));
+                }
+                offset += t.size();
+            }
+        }
+        return Ok(table);
+    }
+    // Rows with lists: one pass, value by value. `walk` has already checked the layout, so
+    // `rows` is at most `data.len()` (every row holds at least one length prefix).
+    enum Slot {
+        Skip,
+        Scalar(Column),
+        List(ListColumn),
+    }
+    let mut slots: Vec<Slot> = def
+        .properties
+        .iter()
+        .enumerate()
+        .map(|(p, prop)| match prop.kind {
+            _ if !is_selected(p) => Slot::Skip,
+            PropertyKind::Scalar(t) => Slot::Scalar(Column::with_capacity(t, rows)),
+            PropertyKind::List { count, item } => {
+                let mut offsets = Vec::with_capacity(rows.saturating_add(1));
+                offsets.push(0);
+                Slot::List(ListColumn { count_type: count, offsets, values: Column::with_capacity(item, 0) })
+            }
+        })
+        .collect();
+    walk(data, def, big, path, |p, bytes| match slots.get_mut(p) {
+        Some(Slot::Scalar(column)) => push_bytes(column, bytes, big),
+        Some(Slot::List(list)) => {
+            let size = list.values.scalar_type().size();
+            for item in bytes.chunks_exact(size) {
+                push_bytes(&mut list.values, item, big);
+            }
+            list.offsets.push(list.values.len());
+        }
+        Some(Slot::Skip) | None => {}
+    })?;
+    for (prop, slot) in def.properties.iter().zip(slots) {
+        match slot {
+            Slot::Skip => {}
+            Slot::Scalar(c) => table.columns.push((prop.name.clone(), c)),
+            Slot::List(l) => table.lists.push((prop.name.clone(), l)),
+        }
+    }
+    Ok(table)
+}
