@@ -1,10 +1,17 @@
 //! Geometry and the lidar of the foresee simulator: solid primitives, ray casting with an
 //! acceleration structure, articulated pedestrian bodies and the spinning-lidar model.
 
+pub mod beams;
+pub mod body;
 pub mod bvh;
 pub mod geom;
+pub mod lidar;
 pub mod raycast;
 
+pub use body::{
+    BODY_SOLIDS, BodyState, BoundingCylinder, advance_gait_phase, body_solids, gait_phase_rate, stride_length_m,
+};
 pub use bvh::Bvh;
 pub use geom::{Aabb, Shape, Solid};
+pub use lidar::{LidarConfig, LidarConfigError, Spin};
 pub use raycast::{BruteForce, Hit, HitTarget, Ray, RayCaster, SurfaceHit, intersect_floor, intersect_shape};
