@@ -28,29 +28,30 @@ macro_rules! bin_impls {
 }
 bin_impls!(i8, 1; u8, 1; i16, 2; u16, 2; i32, 4; u32, 4; f32, 4; f64, 8);
 
-/// Decodes the column at `offset` of every `stride`-byte row of `data`.
-fn strided<T: Bin>(data: &[u8], stride: usize, offset: usize, big: bool) -> Vec<T> {
-    if stride == 0 {
-        return Vec::new();
-    }
+/// Rows decoded per block: a block (a few tens of KB) stays in the L1/L2 cache while each
+/// selected column is extracted from it, so the file bytes are streamed from memory once
+/// rather than once per column.
+const BLOCK_ROWS: usize = 1024;
+
+/// Appends the value at `offset` of every `stride`-byte row of `block` to `out`.
+fn extend_strided<T: Bin>(out: &mut Vec<T>, block: &[u8], stride: usize, offset: usize, big: bool) {
     // Two loops so that the byte order is not tested per value.
     if big {
-        data.chunks_exact(stride).map(|row| T::at(row, offset, true)).collect()
+        out.extend(block.chunks_exact(stride).map(|row| T::at(row, offset, true)));
     } else {
-        data.chunks_exact(stride).map(|row| T::at(row, offset, false)).collect()
+        out.extend(block.chunks_exact(stride).map(|row| T::at(row, offset, false)));
     }
 }
 
-fn strided_column(ty: ScalarType, data: &[u8], stride: usize, offset: usize, big: bool) -> Column {
-    match ty {
-        ScalarType::I8 => Column::I8(strided(data, stride, offset, big)),
-        ScalarType::U8 => Column::U8(strided(data, stride, offset, big)),
-        ScalarType::I16 => Column::I16(strided(data, stride, offset, big)),
-        ScalarType::U16 => Column::U16(strided(data, stride, offset, big)),
-        ScalarType::I32 => Column::I32(strided(data, stride, offset, big)),
-        ScalarType::U32 => Column::U32(strided(data, stride, offset, big)),
-        ScalarType::F32 => Column::F32(strided(data, stride, offset, big)),
-        ScalarType::F64 => Column::F64(strided(data, stride, offset, big)),
+/// Decodes the scalar columns `(offset, column)` of fixed-stride rows, block by block.
+fn decode_fixed(data: &[u8], stride: usize, columns: &mut [(usize, Column)], big: bool) {
+    if stride == 0 {
+        return;
+    }
+    for block in data.chunks(BLOCK_ROWS * stride) {
+        for (offset, column) in columns.iter_mut() {
+            each_variant!(Column, column, v => extend_strided(v, block, stride, *offset, big));
+        }
     }
 }
 
@@ -154,15 +155,21 @@ pub(crate) fn decode(
     let mut table = Table::new(def.name.clone(), rows);
     let is_selected = |p: usize| selected.get(p).copied().unwrap_or(false);
     if let Some(stride) = def.fixed_stride() {
+        let mut names = Vec::new();
+        let mut slots = Vec::new();
         let mut offset = 0;
         for (p, prop) in def.properties.iter().enumerate() {
             if let PropertyKind::Scalar(t) = prop.kind {
                 if is_selected(p) {
-                    table.columns.push((prop.name.clone(), strided_column(t, data, stride, offset, big)));
+                    names.push(prop.name.clone());
+                    // `element_len` checked that `data` holds `rows` rows.
+                    slots.push((offset, Column::with_capacity(t, rows)));
                 }
                 offset += t.size();
             }
         }
+        decode_fixed(data, stride, &mut slots, big);
+        table.columns = names.into_iter().zip(slots).map(|(name, (_, c))| (name, c)).collect();
         return Ok(table);
     }
     // Rows with lists: one pass, value by value. `walk` has already checked the layout, so
