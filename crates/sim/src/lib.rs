@@ -11,6 +11,7 @@
 //! - [`sim`]: the [`Simulation`] loop owning all of it.
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
+pub mod astar;
 pub mod config;
 pub mod crowd;
 pub mod error;
@@ -18,9 +19,15 @@ pub mod flow;
 pub mod geom2;
 pub mod grid;
 pub mod obstacles;
+pub mod robot;
+pub mod sim;
+pub mod tour;
 pub mod world;
 
 pub use config::{CrowdConfig, OdometryConfig, RobotConfig, SimConfig, TourConfig};
 pub use crowd::{ActorState, Behaviour, Crowd};
 pub use error::{SimError, WorldError};
+pub use robot::{Contact, DiffDrive, Odometry, Pose2, RobotState};
+pub use sim::Simulation;
+pub use tour::{TourController, TourStatus};
 pub use world::{World, WorldInstance, builtin_world, generate_world};

@@ -157,6 +157,18 @@ impl World {
                 return Err(WorldError::GoalUnreachable { goal: g.name.clone() });
             }
         }
+        let in_bounds = |p: Point2<f64>| {
+            p.x > self.bounds.min[0] && p.y > self.bounds.min[1] && p.x < self.bounds.max[0] && p.y < self.bounds.max[1]
+        };
+        if !in_bounds(Point2::from(self.robot.position)) {
+            return Err(WorldError::Invalid { item: "robot".into(), reason: "the start is outside the bounds".into() });
+        }
+        if let Some(k) = self.tour.waypoints.iter().position(|w| !in_bounds(Point2::from(*w))) {
+            return Err(WorldError::Invalid {
+                item: format!("tour.waypoints[{k}]"),
+                reason: "outside the bounds".into(),
+            });
+        }
         let blocked = |p: Point2<f64>| {
             obstacles
                 .nearest_brute(p)
