@@ -5,6 +5,8 @@
 //! cargo run --release -p foresee-io --example ply_write_samples -- /tmp/ours
 //! python3 scripts/make_ply_fixtures.py --check /tmp/ours
 //! ```
+// The literals mirror the script's digit for digit, on purpose.
+#![allow(clippy::approx_constant)]
 
 use foresee_core::PointCloud;
 use foresee_io::ply::{self, ListColumn, PlyFormat, ScalarType, Table};
@@ -32,13 +34,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ListColumn::from_rows(ScalarType::U8, &[vec![0i32, 1, 2], vec![0, 2, 3], vec![1, 2, 3, 0]]),
         )
         .with_column("red", vec![255u8, 0, 10]);
-    let mut frame = PointCloud::default();
-    frame.x = vec![1.0, -2.5, 0.25, 10.0, 0.1];
-    frame.y = vec![0.0, 3.75, -0.5, 20.0, 0.2];
-    frame.z = vec![-1.0, 0.5, 0.125, 0.0, 0.3];
-    frame.intensity = Some(vec![0.0, 12.0, 255.0, 7.5, 1.0]);
-    frame.ring = Some(vec![0, 5, 31, 15, 1]);
-    frame.time_s = Some(vec![0.0, 0.001, 0.05, 0.099, 0.1]);
+    let frame = PointCloud {
+        x: vec![1.0, -2.5, 0.25, 10.0, 0.1],
+        y: vec![0.0, 3.75, -0.5, 20.0, 0.2],
+        z: vec![-1.0, 0.5, 0.125, 0.0, 0.3],
+        intensity: Some(vec![0.0, 12.0, 255.0, 7.5, 1.0]),
+        ring: Some(vec![0, 5, 31, 15, 1]),
+        time_s: Some(vec![0.0, 0.001, 0.05, 0.099, 0.1]),
+        ..PointCloud::default()
+    };
     let trajectory = Table::new("trajectory", 3)
         .with_column("pos_x", vec![0.0f64, 1.5, 3.0])
         .with_column("pos_y", vec![0.0f64, -0.25, -0.5])
