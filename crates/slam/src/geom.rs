@@ -1,0 +1,240 @@
+//! Small geometric helpers shared by the stages: voxel keys, a fast hasher for them, PCA
+//! normals and the pose interpolation of paper eq. 1 prepared for many evaluations.
+
+use foresee_core::Iso3;
+use nalgebra::{Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// Multiplicative hasher for `u64` voxel keys (deterministic, no per-process seed: the order
+/// of a map never leaks anyway, but lookups stay reproducible in timing too).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    #[inline]
+    fn write_u64(&mut self, k: u64) {
+        // fold the high bits down: hashbrown uses the top 7 bits as tag and the low bits as bucket.
+        let h = k.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        self.0 = h ^ (h >> 29);
+    }
+}
+
+/// `HashMap` with [`KeyHasher`].
+pub type KeyMap<V> = std::collections::HashMap<u64, V, BuildHasherDefault<KeyHasher>>;
+
+const KEY_BITS: u32 = 21;
+const KEY_OFFSET: i64 = 1 << (KEY_BITS - 1);
+const KEY_MASK: i64 = (1 << KEY_BITS) - 1;
+
+/// Integer cell coordinates `floor(p / dl)` (ref §1.1 `VoxKey`).
+#[inline]
+pub fn cell_of(p: [f32; 3], inv_dl: f32) -> [i32; 3] {
+    [(p[0] * inv_dl).floor() as i32, (p[1] * inv_dl).floor() as i32, (p[2] * inv_dl).floor() as i32]
+}
+
+/// Packs cell coordinates into one `u64` (21 bits per axis: ±10⁶ cells, ±31 km at 3 cm).
+#[inline]
+pub fn pack_cell(c: [i32; 3]) -> u64 {
+    let f = |v: i32| ((i64::from(v) + KEY_OFFSET) & KEY_MASK) as u64;
+    f(c[0]) | (f(c[1]) << KEY_BITS) | (f(c[2]) << (2 * KEY_BITS))
+}
+
+/// Result of a PCA on a neighbourhood (ref §1.2.6 `pca_features`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PcaNormal {
+    /// Unit eigenvector of the smallest eigenvalue (sign not yet oriented).
+    pub normal: Vector3<f64>,
+    /// `1 − λ0 / (λ2 + 1e-9)`: planarity + linearity (ref §1.2.6).
+    pub score: f64,
+}
+
+/// Running sums of a neighbourhood, relative to an anchor point for numerical stability.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CovAccumulator {
+    n: u32,
+    s: [f64; 3],
+    ss: [f64; 6],
+}
+
+impl CovAccumulator {
+    /// Adds a point already expressed relative to the anchor.
+    #[inline]
+    pub fn add(&mut self, d: [f32; 3]) {
+        let (x, y, z) = (f64::from(d[0]), f64::from(d[1]), f64::from(d[2]));
+        self.n += 1;
+        self.s[0] += x;
+        self.s[1] += y;
+        self.s[2] += z;
+        self.ss[0] += x * x;
+        self.ss[1] += x * y;
+        self.ss[2] += x * z;
+        self.ss[3] += y * y;
+        self.ss[4] += y * z;
+        self.ss[5] += z * z;
+    }
+
+    /// Number of points added.
+    pub fn count(&self) -> usize {
+        self.n as usize
+    }
+
+    /// Mean-centred covariance / N, eigen-decomposed (ascending λ0 ≤ λ1 ≤ λ2).
+    pub fn normal(&self) -> Option<PcaNormal> {
+        if self.n < 3 {
+            return None;
+        }
+        let inv = 1.0 / f64::from(self.n);
+        let m = [self.s[0] * inv, self.s[1] * inv, self.s[2] * inv];
+        let c = Matrix3::new(
+            self.ss[0] * inv - m[0] * m[0],
+            self.ss[1] * inv - m[0] * m[1],
+            self.ss[2] * inv - m[0] * m[2],
+            self.ss[1] * inv - m[0] * m[1],
+            self.ss[3] * inv - m[1] * m[1],
+            self.ss[4] * inv - m[1] * m[2],
+            self.ss[2] * inv - m[0] * m[2],
+            self.ss[4] * inv - m[1] * m[2],
+            self.ss[5] * inv - m[2] * m[2],
+        );
+        let eig = c.symmetric_eigen();
+        let ev = eig.eigenvalues;
+        let (mut i_min, mut i_max) = (0, 0);
+        for i in 1..3 {
+            if ev[i] < ev[i_min] {
+                i_min = i;
+            }
+            if ev[i] > ev[i_max] {
+                i_max = i;
+            }
+        }
+        let normal = eig.eigenvectors.column(i_min).into_owned();
+        let nn = normal.norm();
+        if !(nn > 0.0) || !ev.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let l0 = ev[i_min].max(0.0);
+        let l2 = ev[i_max].max(0.0);
+        Some(PcaNormal { normal: normal / nn, score: 1.0 - l0 / (l2 + 1e-9) })
+    }
+}
+
+/// Paper eq. 1 prepared once for a pair of poses: `ω ↦ (lerp(t0, t1, ω), slerp(R0, R1, ω))`.
+///
+/// Identical to [`foresee_core::interpolate_pose`] but computes the relative rotation's log
+/// only once, so that per-point evaluation costs one `exp`.
+#[derive(Debug, Clone, Copy)]
+pub struct PoseInterpolator {
+    t0: Vector3<f64>,
+    dt: Vector3<f64>,
+    q0: UnitQuaternion<f64>,
+    axis_angle: Vector3<f64>,
+}
+
+impl PoseInterpolator {
+    /// Interpolator between `a` (ω = 0) and `b` (ω = 1).
+    pub fn new(a: &Iso3, b: &Iso3) -> Self {
+        let rel = a.rotation.rotation_to(&b.rotation);
+        PoseInterpolator {
+            t0: a.translation.vector,
+            dt: b.translation.vector - a.translation.vector,
+            q0: a.rotation,
+            axis_angle: rel.scaled_axis(),
+        }
+    }
+
+    /// The pose at fraction `omega`.
+    #[inline]
+    pub fn at(&self, omega: f64) -> Iso3 {
+        let q = UnitQuaternion::from_scaled_axis(self.axis_angle * omega) * self.q0;
+        Iso3::from_parts(Translation3::from(self.t0 + self.dt * omega), q)
+    }
+}
+
+/// `iso * p` for an `f32` point, computed in `f64`.
+#[inline]
+pub fn transform_point(iso: &Iso3, p: [f32; 3]) -> Point3<f64> {
+    iso * Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))
+}
+
+/// Rotation angle between two poses, rad, and translation distance, m.
+pub fn pose_delta(a: &Iso3, b: &Iso3) -> (f64, f64) {
+    ((a.translation.vector - b.translation.vector).norm(), a.rotation.angle_to(&b.rotation))
+}
+
+/// Rotation taking unit vector `u` to unit vector `v` (Rodrigues, ref §1.7 `rot_u_to_v`).
+pub fn rotation_u_to_v(u: &Vector3<f64>, v: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(u, v).unwrap_or_else(|| {
+        // antiparallel: half turn about any axis orthogonal to u
+        let ortho = if u.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let axis = nalgebra::Unit::new_normalize(u.cross(&ortho));
+        UnitQuaternion::from_axis_angle(&axis, std::f64::consts::PI)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolator_matches_core_eq1() {
+        let a = Iso3::new(Vector3::new(1.0, -2.0, 0.5), Vector3::new(0.3, -0.2, 1.0));
+        let b = Iso3::new(Vector3::new(-1.0, 0.0, 0.2), Vector3::new(-0.1, 0.4, 2.0));
+        let it = PoseInterpolator::new(&a, &b);
+        for w in [0.0, 0.1, 0.5, 0.77, 1.0, 1.3] {
+            let ours = it.at(w);
+            let core = foresee_core::interpolate_pose(&a, &b, w);
+            assert!((ours.to_homogeneous() - core.to_homogeneous()).norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn eq1_known_values() {
+        // yaw 0 → 90°, x 0 → 2: ω = 0.5 gives yaw 45°, x 1 (slerp midpoint).
+        let a = Iso3::identity();
+        let b = Iso3::new(Vector3::new(2.0, 0.0, 0.0), Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2));
+        let m = PoseInterpolator::new(&a, &b).at(0.5);
+        assert!((m.translation.vector - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-12);
+        assert!((m.rotation.euler_angles().2 - std::f64::consts::FRAC_PI_4).abs() < 1e-12);
+        let q = PoseInterpolator::new(&a, &b).at(0.25);
+        let expect = a.rotation.slerp(&b.rotation, 0.25);
+        assert!(q.rotation.angle_to(&expect) < 1e-12);
+    }
+
+    #[test]
+    fn pca_plane_and_line() {
+        let mut acc = CovAccumulator::default();
+        for i in 0..5 {
+            for j in 0..5 {
+                acc.add([i as f32 * 0.1, j as f32 * 0.1, 0.0]);
+            }
+        }
+        let n = acc.normal().unwrap();
+        assert!((n.normal.z.abs() - 1.0).abs() < 1e-9);
+        assert!((n.score - 1.0).abs() < 1e-6);
+        let mut iso = CovAccumulator::default();
+        for p in
+            [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]
+        {
+            iso.add(p);
+        }
+        assert!(iso.normal().unwrap().score < 1e-6);
+    }
+
+    #[test]
+    fn keys_distinct_for_negative_cells() {
+        let a = pack_cell(cell_of([-0.01, 0.0, 0.0], 1.0 / 0.03));
+        let b = pack_cell(cell_of([0.01, 0.0, 0.0], 1.0 / 0.03));
+        assert_ne!(a, b);
+        assert_eq!(cell_of([-0.01, 0.0, 0.0], 1.0 / 0.03), [-1, 0, 0]);
+    }
+}

@@ -1,0 +1,375 @@
+//! The PointMap voxel map (paper §III-A, ref §1.1): a sparse 3 cm voxel hash keeping the
+//! **first** point that fell in each voxel, with its normal, score, and the first and last
+//! frame that touched it. Normals are replaced only by a strictly better score (no averaging).
+//!
+//! Storage is an insertion-ordered struct of arrays plus a hash from voxel key to index, so
+//! every output is in insertion order (no hash order leaks). The neighbour index used by ICP is
+//! either a kiddo k-d tree or a hash grid ([`NnIndexKind`]); both are updated incrementally.
+
+use crate::config::{MapConfig, NnIndexKind};
+use crate::geom::{KeyMap, cell_of, pack_cell};
+use foresee_core::PointCloud;
+
+const NONE: u32 = u32::MAX;
+
+/// Hash grid of `cell_m` cells, each a linked list of map indices, searched shell by shell with
+/// box-distance pruning. Exact nearest neighbour within `cell_m · max_shells`.
+#[derive(Debug, Clone)]
+pub struct VoxelGridIndex {
+    cell_m: f32,
+    inv: f32,
+    max_shells: i32,
+    heads: KeyMap<u32>,
+    next: Vec<u32>,
+}
+
+impl VoxelGridIndex {
+    /// An empty grid.
+    pub fn new(cell_m: f32, max_shells: u32) -> Self {
+        VoxelGridIndex {
+            cell_m,
+            inv: 1.0 / cell_m,
+            max_shells: max_shells.min(64) as i32,
+            heads: KeyMap::default(),
+            next: Vec::new(),
+        }
+    }
+
+    /// Adds map point `i` (indices must arrive in increasing order 0, 1, 2 …).
+    pub fn insert(&mut self, i: u32, p: [f32; 3]) {
+        let key = pack_cell(cell_of(p, self.inv));
+        let head = self.heads.entry(key).or_insert(NONE);
+        self.next.push(*head);
+        debug_assert_eq!(self.next.len() as u32, i + 1);
+        *head = i;
+    }
+
+    /// Nearest point within `max_d2` (squared metres), as `(index, squared distance)`.
+    pub fn nearest(&self, points: &[[f32; 3]], q: [f32; 3], max_d2: f32) -> Option<(u32, f32)> {
+        let c = cell_of(q, self.inv);
+        let mut best = (NONE, max_d2);
+        // offsets of q inside its cell, for box distances
+        let lo: [f32; 3] = std::array::from_fn(|k| q[k] - c[k] as f32 * self.cell_m);
+        let hi: [f32; 3] = std::array::from_fn(|k| self.cell_m - lo[k]);
+        let axis_gap = |k: usize, d: i32| -> f32 {
+            match d.cmp(&0) {
+                std::cmp::Ordering::Equal => 0.0,
+                std::cmp::Ordering::Greater => hi[k] + (d - 1) as f32 * self.cell_m,
+                std::cmp::Ordering::Less => lo[k] + (-d - 1) as f32 * self.cell_m,
+            }
+        };
+        for s in 0..=self.max_shells {
+            for dx in -s..=s {
+                let gx = axis_gap(0, dx);
+                let gx2 = gx * gx;
+                if gx2 >= best.1 {
+                    continue;
+                }
+                for dy in -s..=s {
+                    let gy = axis_gap(1, dy);
+                    let gxy2 = gx2 + gy * gy;
+                    if gxy2 >= best.1 {
+                        continue;
+                    }
+                    let on_shell_xy = dx.abs() == s || dy.abs() == s;
+                    let mut dz = -s;
+                    while dz <= s {
+                        let gz = axis_gap(2, dz);
+                        if gxy2 + gz * gz < best.1 {
+                            self.scan_cell(points, [c[0] + dx, c[1] + dy, c[2] + dz], q, &mut best);
+                        }
+                        // interior cells of the cube were visited by earlier shells
+                        dz += if on_shell_xy || dz == s { 1 } else { 2 * s };
+                    }
+                }
+            }
+            // every unvisited cell is at least (s+1)·cell − (offset) away: stop when that bound
+            // exceeds the best distance
+            let guaranteed = (0..3).map(|k| lo[k].min(hi[k])).fold(f32::INFINITY, f32::min) + s as f32 * self.cell_m;
+            if guaranteed * guaranteed >= best.1 {
+                break;
+            }
+        }
+        (best.0 != NONE).then_some(best)
+    }
+
+    #[inline]
+    fn scan_cell(&self, points: &[[f32; 3]], cell: [i32; 3], q: [f32; 3], best: &mut (u32, f32)) {
+        let Some(&head) = self.heads.get(&pack_cell(cell)) else {
+            return;
+        };
+        let mut i = head;
+        while i != NONE {
+            let p = points[i as usize];
+            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+            if d2 < best.1 || (d2 == best.1 && i < best.0) {
+                *best = (i, d2);
+            }
+            i = self.next[i as usize];
+        }
+    }
+}
+
+/// The neighbour index of a [`Map`].
+pub enum NnIndex {
+    /// kiddo mutable k-d tree (incremental `add`).
+    KdTree(Box<kiddo::MutableKdTree<f32, 3>>),
+    /// Hash grid.
+    VoxelGrid(VoxelGridIndex),
+}
+
+impl std::fmt::Debug for NnIndex {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NnIndex::KdTree(t) => write!(f, "NnIndex::KdTree({} points)", t.size()),
+            NnIndex::VoxelGrid(g) => write!(f, "NnIndex::VoxelGrid({} points)", g.next.len()),
+        }
+    }
+}
+
+impl NnIndex {
+    fn new(cfg: &MapConfig) -> Self {
+        match cfg.nn_index {
+            NnIndexKind::KdTree => NnIndex::KdTree(Box::default()),
+            NnIndexKind::VoxelGrid => NnIndex::VoxelGrid(VoxelGridIndex::new(cfg.nn_cell_m, cfg.nn_max_shells)),
+        }
+    }
+
+    fn insert(&mut self, i: u32, p: [f32; 3]) {
+        match self {
+            NnIndex::KdTree(t) => {
+                // adding a finite point to a mutable tree cannot fail in practice; a failure
+                // would only make the point unreachable for matching
+                let _ = t.add(&p, i);
+            }
+            NnIndex::VoxelGrid(g) => g.insert(i, p),
+        }
+    }
+}
+
+/// The voxel point map.
+#[derive(Debug)]
+pub struct Map {
+    config: MapConfig,
+    inv_voxel: f32,
+    slot_of_voxel: KeyMap<u32>,
+    points: Vec<[f32; 3]>,
+    normals: Vec<[f32; 3]>,
+    scores: Vec<f32>,
+    first_frame: Vec<i32>,
+    last_frame: Vec<i32>,
+    index: NnIndex,
+}
+
+impl Map {
+    /// An empty map.
+    pub fn new(config: &MapConfig) -> Self {
+        Map {
+            config: config.clone(),
+            inv_voxel: 1.0 / config.voxel_m,
+            slot_of_voxel: KeyMap::default(),
+            points: Vec::new(),
+            normals: Vec::new(),
+            scores: Vec::new(),
+            first_frame: Vec::new(),
+            last_frame: Vec::new(),
+            index: NnIndex::new(config),
+        }
+    }
+
+    /// A map from a cloud with normals (map frame); missing scores count as 1. Points get frame
+    /// index −1 (ref §1.1: "−1 for points from an initial map"). Non-finite points are skipped.
+    pub fn from_cloud(cloud: &PointCloud, config: &MapConfig) -> Self {
+        let mut m = Map::new(config);
+        let n = cloud.len();
+        let mut pts = Vec::with_capacity(n);
+        let mut nrm = Vec::with_capacity(n);
+        let mut sc = Vec::with_capacity(n);
+        for i in 0..n {
+            let p = [cloud.x[i], cloud.y[i], cloud.z[i]];
+            let nv = cloud.normal.as_ref().map_or([0.0, 0.0, 1.0], |[a, b, c]| [a[i], b[i], c[i]]);
+            let s = cloud.score.as_ref().map_or(1.0, |s| s[i]);
+            if p.iter().chain(nv.iter()).all(|v| v.is_finite()) && s.is_finite() {
+                pts.push(p);
+                nrm.push(nv);
+                sc.push(s);
+            }
+        }
+        m.update(&pts, &nrm, &sc, -1);
+        m
+    }
+
+    /// The map as a cloud (insertion order) with `normal` and `score`.
+    pub fn to_cloud(&self) -> PointCloud {
+        let mut c = PointCloud::with_capacity(self.len());
+        for p in &self.points {
+            c.x.push(p[0]);
+            c.y.push(p[1]);
+            c.z.push(p[2]);
+        }
+        c.normal = Some(std::array::from_fn(|k| self.normals.iter().map(|n| n[k]).collect()));
+        c.score = Some(self.scores.clone());
+        c
+    }
+
+    /// The map configuration.
+    pub fn config(&self) -> &MapConfig {
+        &self.config
+    }
+    /// Number of voxels (points).
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+    /// True when the map has no point.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+    /// Points, map frame, insertion order.
+    pub fn points(&self) -> &[[f32; 3]] {
+        &self.points
+    }
+    /// Unit normals.
+    pub fn normals(&self) -> &[[f32; 3]] {
+        &self.normals
+    }
+    /// Normal scores.
+    pub fn scores(&self) -> &[f32] {
+        &self.scores
+    }
+    /// Index of the frame that created each voxel (−1: initial map).
+    pub fn first_frame(&self) -> &[i32] {
+        &self.first_frame
+    }
+    /// Index of the last frame that updated each voxel.
+    pub fn last_frame(&self) -> &[i32] {
+        &self.last_frame
+    }
+
+    /// Adds aligned points (map frame) with their normals and scores, seen in `frame_index`
+    /// (ref §1.1 update rule). Returns the number of new voxels.
+    pub fn update(&mut self, points: &[[f32; 3]], normals: &[[f32; 3]], scores: &[f32], frame_index: i32) -> usize {
+        let before = self.points.len();
+        for ((p, n), &s) in points.iter().zip(normals).zip(scores) {
+            let key = pack_cell(cell_of(*p, self.inv_voxel));
+            let next = self.points.len() as u32;
+            let slot = *self.slot_of_voxel.entry(key).or_insert(next);
+            if slot == next {
+                self.points.push(*p);
+                self.normals.push(*n);
+                self.scores.push(s);
+                self.first_frame.push(frame_index);
+                self.last_frame.push(frame_index);
+                self.index.insert(next, *p);
+            } else {
+                let k = slot as usize;
+                self.last_frame[k] = frame_index;
+                if s > self.scores[k] {
+                    self.normals[k] = *n;
+                    self.scores[k] = s;
+                }
+            }
+        }
+        self.points.len() - before
+    }
+
+    /// Nearest map point to `q` within `sqrt(max_d2)` metres: `(index, squared distance)`.
+    #[inline]
+    pub fn nearest(&self, q: [f32; 3], max_d2: f32) -> Option<(u32, f32)> {
+        match &self.index {
+            NnIndex::KdTree(t) => {
+                if self.points.is_empty() {
+                    return None;
+                }
+                let r = t.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
+                (r.distance <= max_d2).then_some((r.item, r.distance))
+            }
+            NnIndex::VoxelGrid(g) => g.nearest(&self.points, q, max_d2),
+        }
+    }
+
+    /// Brute-force nearest neighbour (reference for tests and the benchmark baseline).
+    pub fn nearest_brute_force(&self, q: [f32; 3], max_d2: f32) -> Option<(u32, f32)> {
+        let mut best = (NONE, max_d2);
+        for (i, p) in self.points.iter().enumerate() {
+            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+            if d2 < best.1 {
+                best = (i as u32, d2);
+            }
+        }
+        (best.0 != NONE).then_some(best)
+    }
+
+    /// Same map content with another neighbour index (rebuilt).
+    pub fn with_index(&self, kind: NnIndexKind) -> Map {
+        let mut cfg = self.config.clone();
+        cfg.nn_index = kind;
+        let mut index = NnIndex::new(&cfg);
+        for (i, p) in self.points.iter().enumerate() {
+            index.insert(i as u32, *p);
+        }
+        Map {
+            config: cfg,
+            inv_voxel: self.inv_voxel,
+            slot_of_voxel: self.slot_of_voxel.clone(),
+            points: self.points.clone(),
+            normals: self.normals.clone(),
+            scores: self.scores.clone(),
+            first_frame: self.first_frame.clone(),
+            last_frame: self.last_frame.clone(),
+            index,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn random_map(kind: NnIndexKind) -> Map {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let cfg = MapConfig { nn_index: kind, ..MapConfig::default() };
+        let mut m = Map::new(&cfg);
+        let pts: Vec<[f32; 3]> = (0..20000)
+            .map(|_| [rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0), rng.random_range(0.0..2.0)])
+            .collect();
+        let n = vec![[0.0, 0.0, 1.0]; pts.len()];
+        let s = vec![0.5; pts.len()];
+        m.update(&pts, &n, &s, 0);
+        m
+    }
+
+    #[test]
+    fn nn_indices_match_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for kind in [NnIndexKind::KdTree, NnIndexKind::VoxelGrid] {
+            let m = random_map(kind);
+            for _ in 0..2000 {
+                let q = [rng.random_range(-6.0..6.0), rng.random_range(-6.0..6.0), rng.random_range(-1.0..3.0)];
+                let a = m.nearest(q, 4.0);
+                let b = m.nearest_brute_force(q, 4.0);
+                assert_eq!(a.map(|x| x.1), b.map(|x| x.1), "{kind:?} {q:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn update_rule_first_point_best_normal() {
+        let mut m = Map::new(&MapConfig::default());
+        assert_eq!(m.update(&[[0.01, 0.01, 0.01]], &[[1.0, 0.0, 0.0]], &[0.5], 0), 1);
+        // same voxel, worse score: keeps normal; better: replaces; point never moves
+        assert_eq!(m.update(&[[0.02, 0.02, 0.02]], &[[0.0, 1.0, 0.0]], &[0.4], 1), 0);
+        assert_eq!(m.normals()[0], [1.0, 0.0, 0.0]);
+        m.update(&[[0.02, 0.02, 0.02]], &[[0.0, 0.0, 1.0]], &[0.5], 2);
+        assert_eq!(m.normals()[0], [1.0, 0.0, 0.0], "equal score does not replace");
+        m.update(&[[0.02, 0.02, 0.02]], &[[0.0, 0.0, 1.0]], &[0.9], 3);
+        assert_eq!(m.normals()[0], [0.0, 0.0, 1.0]);
+        assert_eq!(m.points()[0], [0.01, 0.01, 0.01]);
+        assert_eq!((m.first_frame()[0], m.last_frame()[0]), (0, 3));
+        assert_eq!(m.len(), 1);
+        let c = m.to_cloud();
+        let back = Map::from_cloud(&c, &MapConfig::default());
+        assert_eq!(back.points(), m.points());
+        assert_eq!(back.first_frame(), &[-1]);
+    }
+}
