@@ -1,12 +1,15 @@
 //! The `foresee` command line.
 
+mod cmd;
+mod config;
+
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 /// foresee: a robot learns, with no human labels, where people will be in the next four
 /// seconds, and navigates with that knowledge (Thomas, Zhang, Barfoot, T-RO 2022).
 #[derive(Debug, Parser)]
-#[command(name = "foresee", version, about, long_about = None, propagate_version = true)]
+#[command(name = "foresee", version, about, propagate_version = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -16,14 +19,29 @@ struct Cli {
 enum Command {
     /// Run the whole pipeline on the built-in simulated world (not built yet).
     Demo,
+    /// Inspect a dataset root (UTIn3D layout).
+    #[command(subcommand)]
+    Dataset(cmd::dataset::DatasetCommand),
+    /// Show the resolved configuration.
+    #[command(subcommand)]
+    Config(cmd::config::ConfigCommand),
 }
 
-fn main() -> Result<()> {
+fn main() {
     let cli = Cli::parse();
+    if let Err(err) = run(cli) {
+        eprintln!("error: {err:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Demo => {
             eprintln!("foresee demo: not built yet (see issue 8). Available now: foresee --help");
             std::process::exit(2);
         }
+        Command::Dataset(c) => cmd::dataset::run(c),
+        Command::Config(c) => cmd::config::run(c),
     }
 }

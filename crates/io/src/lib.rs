@@ -3,7 +3,10 @@
 
 pub mod atomic;
 pub mod config;
+pub mod labels;
+pub mod poses;
 pub mod ply;
+pub mod stats;
 pub mod store;
 pub mod tum;
 

@@ -1,0 +1,231 @@
+//! Per-session statistics: the columns of the paper's Tables II–III (date, duration,
+//! number of frames, millions of points, DynF, DynP).
+
+use crate::store::{Dataset, Session, StoreError};
+use foresee_core::{Label, SimCategory};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Where the per-point labels used for DynF/DynP came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LabelSource {
+    /// `annotated_frames/` (the automatic annotation, classif = 4 is dynamic).
+    Annotated,
+    /// `runs/<s>/gt_frames/` (simulator ground truth, cat = moving person is dynamic).
+    GroundTruth,
+    /// No labels.
+    None,
+}
+
+/// Training or validation session, from the optional `splits.toml`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Split {
+    /// A training session.
+    Train,
+    /// A validation session.
+    Val,
+}
+
+/// The optional `<root>/splits.toml`: `val = ["2021-12-10_13-06-09", …]`. Sessions not
+/// listed as val are training sessions.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Splits {
+    /// Validation sessions.
+    #[serde(default)]
+    pub val: Vec<String>,
+}
+
+/// Statistics of one session.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionStats {
+    /// Session name.
+    pub session: String,
+    /// Date and time parsed from the name, if it follows `YYYY-MM-DD_HH-MM-SS`.
+    pub date: Option<String>,
+    /// Train or val, if the dataset has a `splits.toml`.
+    pub split: Option<Split>,
+    /// Last frame stamp minus first, seconds.
+    pub duration_s: f64,
+    /// Number of frames.
+    pub frames: usize,
+    /// Number of points in all frames.
+    pub points: u64,
+    /// Where labels came from.
+    pub labels: LabelSource,
+    /// Frames with labels.
+    pub labelled_frames: usize,
+    /// Labelled frames that contain at least one dynamic point.
+    pub dynamic_frames: usize,
+    /// Labelled points.
+    pub labelled_points: u64,
+    /// Dynamic points.
+    pub dynamic_points: u64,
+}
+
+impl SessionStats {
+    /// DynF: percentage of labelled frames containing dynamic points.
+    pub fn dyn_frames_pct(&self) -> Option<f64> {
+        (self.labelled_frames > 0).then(|| 100.0 * self.dynamic_frames as f64 / self.labelled_frames as f64)
+    }
+
+    /// DynP: percentage of dynamic points among labelled points.
+    pub fn dyn_points_pct(&self) -> Option<f64> {
+        (self.labelled_points > 0).then(|| 100.0 * self.dynamic_points as f64 / self.labelled_points as f64)
+    }
+
+    /// Sums of several sessions (name "total").
+    pub fn total<'a>(all: impl IntoIterator<Item = &'a SessionStats>) -> SessionStats {
+        let mut t = SessionStats {
+            session: "total".into(),
+            date: None,
+            split: None,
+            duration_s: 0.0,
+            frames: 0,
+            points: 0,
+            labels: LabelSource::None,
+            labelled_frames: 0,
+            dynamic_frames: 0,
+            labelled_points: 0,
+            dynamic_points: 0,
+        };
+        for s in all {
+            t.duration_s += s.duration_s;
+            t.frames += s.frames;
+            t.points += s.points;
+            t.labelled_frames += s.labelled_frames;
+            t.dynamic_frames += s.dynamic_frames;
+            t.labelled_points += s.labelled_points;
+            t.dynamic_points += s.dynamic_points;
+            if t.labels == LabelSource::None {
+                t.labels = s.labels;
+            }
+        }
+        t
+    }
+}
+
+/// Errors of the statistics: the store's or a PLY file's.
+#[derive(Debug, thiserror::Error)]
+pub enum StatsError {
+    /// Layout problem.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// A PLY file cannot be read.
+    #[error(transparent)]
+    Ply(#[from] crate::ply::PlyError),
+    /// `splits.toml` is invalid.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+    /// A label file does not match its frame.
+    #[error("{path}: {got} labels for a frame of {expected} points ({frame})")]
+    LabelCount {
+        /// The label file.
+        path: std::path::PathBuf,
+        /// The frame file.
+        frame: std::path::PathBuf,
+        /// Labels found.
+        got: usize,
+        /// Points in the frame.
+        expected: usize,
+    },
+}
+
+/// Reads the dataset's `splits.toml` if present.
+pub fn read_splits(dataset: &Dataset) -> Result<Option<Splits>, StatsError> {
+    let path = dataset.splits_path();
+    if !path.exists() {
+        return Ok(None);
+    }
+    Ok(Some(crate::config::load_toml(&path)?))
+}
+
+/// Computes the statistics of one session. Reads only PLY headers for counts and the
+/// label column for DynF/DynP.
+pub fn session_stats(session: &Session, splits: Option<&Splits>) -> Result<SessionStats, StatsError> {
+    let frames = session.frames()?;
+    let duration_s = match (frames.first(), frames.last()) {
+        (Some(a), Some(b)) => b.stamp.seconds_since(a.stamp),
+        _ => 0.0,
+    };
+    let mut points = 0u64;
+    let mut counts = Vec::with_capacity(frames.len());
+    for f in &frames {
+        let n = vertex_count(&f.path)?;
+        counts.push(n);
+        points += n as u64;
+    }
+    let annotated = session.annotated_frames_dir().is_dir();
+    let labels = if annotated {
+        LabelSource::Annotated
+    } else if session.gt_frames_dir().is_dir() {
+        LabelSource::GroundTruth
+    } else {
+        LabelSource::None
+    };
+    let mut st = SessionStats {
+        session: session.name().to_string(),
+        date: session.date(),
+        split: splits.map(|s| if s.val.iter().any(|v| v == session.name()) { Split::Val } else { Split::Train }),
+        duration_s,
+        frames: frames.len(),
+        points,
+        labels,
+        labelled_frames: 0,
+        dynamic_frames: 0,
+        labelled_points: 0,
+        dynamic_points: 0,
+    };
+    let mut reader = crate::ply::PlyReader::new();
+    for (f, &n) in frames.iter().zip(&counts) {
+        let dynamic = match labels {
+            LabelSource::Annotated => {
+                let path = session.annotated_frame_path(f.stamp);
+                if !path.exists() {
+                    continue;
+                }
+                let l = crate::labels::read_labels(&mut reader, &path)?;
+                check_count(&path, &f.path, l.len(), n)?;
+                l.iter().filter(|&&l| l == Label::Dynamic).count()
+            }
+            LabelSource::GroundTruth => {
+                let path = session.gt_frame_path(f.stamp);
+                if !path.exists() {
+                    continue;
+                }
+                let c = crate::labels::read_categories(&mut reader, &path)?;
+                check_count(&path, &f.path, c.len(), n)?;
+                c.iter().filter(|&&c| c == SimCategory::MovingPerson).count()
+            }
+            LabelSource::None => break,
+        };
+        st.labelled_frames += 1;
+        st.labelled_points += n as u64;
+        st.dynamic_points += dynamic as u64;
+        if dynamic > 0 {
+            st.dynamic_frames += 1;
+        }
+    }
+    Ok(st)
+}
+
+/// Statistics of every session of a dataset, in name order.
+pub fn dataset_stats(dataset: &Dataset) -> Result<Vec<SessionStats>, StatsError> {
+    let splits = read_splits(dataset)?;
+    dataset.sessions()?.iter().map(|name| session_stats(&dataset.session(name)?, splits.as_ref())).collect()
+}
+
+fn vertex_count(path: &Path) -> Result<usize, StatsError> {
+    let header = crate::ply::read_header(path)?;
+    Ok(header.element("vertex").map_or(0, |e| e.count as usize))
+}
+
+fn check_count(path: &Path, frame: &Path, got: usize, expected: usize) -> Result<(), StatsError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(StatsError::LabelCount { path: path.to_path_buf(), frame: frame.to_path_buf(), got, expected })
+    }
+}
