@@ -144,7 +144,8 @@ impl TourController {
         if alpha.abs() > 0.8 {
             return (0.0, w);
         }
-        let slow = ((goal - p).norm() / 1.0).min(1.0).max(0.3);
+        // Slow down over the last metre before a waypoint.
+        let slow = (goal - p).norm().clamp(0.3, 1.0);
         (self.cfg.cruise_mps * alpha.cos() * slow, w)
     }
 

@@ -55,6 +55,13 @@ impl ActorState {
     /// gait phase forward (it never decreases), discrete fields from the nearer end.
     pub fn lerp(a: &ActorState, b: &ActorState, alpha: f64) -> ActorState {
         let t = alpha.clamp(0.0, 1.0);
+        // The ends exactly (wrapping would change the last bit of the heading).
+        if t == 0.0 {
+            return *a;
+        }
+        if t == 1.0 {
+            return *b;
+        }
         let near = if t < 0.5 { a } else { b };
         let velocity = a.velocity + (b.velocity - a.velocity) * t;
         ActorState {

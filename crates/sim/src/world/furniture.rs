@@ -35,6 +35,7 @@ pub(crate) enum Tables<'a> {
 }
 
 impl Resolved {
+    #[allow(clippy::too_many_arguments)] // a box is its name, label, owner and five numbers
     fn push_box(
         &mut self,
         name: &str,
