@@ -74,9 +74,9 @@ fn count_value(ty: ScalarType, bytes: &[u8], big: bool) -> i64 {
     }
 }
 
-/// Walks the rows of an element with list properties, calling `visit(property, row, bytes)`
-/// for every scalar value or list item, and returns the element's length in bytes.
-/// For a list, `visit` first gets the whole list (`bytes` = all items) with `is_list` set.
+/// Walks the rows of an element with list properties, calling `visit(property, bytes)` with
+/// the bytes of every scalar value and of every list's items (its length prefix excluded),
+/// and returns the element's length in bytes.
 fn walk<F>(data: &[u8], def: &ElementDef, big: bool, path: &Path, mut visit: F) -> Result<usize, PlyError>
 where
     F: FnMut(usize, &[u8]),
