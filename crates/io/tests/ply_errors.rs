@@ -227,7 +227,8 @@ fn invalid_tables_never_replace_a_good_file() {
     assert!(matches!(e, PlyError::InvalidTable { .. }), "{e}");
     assert_eq!(std::fs::read(&path).unwrap(), before);
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
-    let e = ply::write_ply(&dir.path().join("no/such/dir.ply"), PlyFormat::Ascii, &[], &[good.view()]).unwrap_err();
+    // The parent "good.ply" is a file: no folder can be created there.
+    let e = ply::write_ply(&path.join("x.ply"), PlyFormat::Ascii, &[], &[good.view()]).unwrap_err();
     assert!(matches!(e, PlyError::Io { .. }), "{e}");
 }
 

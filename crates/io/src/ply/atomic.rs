@@ -33,7 +33,8 @@ pub fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// Writes a file atomically: `write` fills a buffered temporary file next to `path`, which
-/// is then flushed and renamed to `path`.
+/// is then flushed and renamed to `path`. The parent folder is created when missing (as
+/// `foresee_io::atomic::write_atomic` does, so that both behave alike).
 ///
 /// On any error (from `write`, the flush or the rename), or a panic in `write`, the
 /// temporary file is removed and an existing file at `path` is left untouched. The data is
@@ -44,6 +45,9 @@ where
 {
     if path.file_name().is_none() {
         return Err(io::Error::new(io::ErrorKind::InvalidInput, "the path has no file name"));
+    }
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        fs::create_dir_all(parent)?;
     }
     let tmp = temp_path(path);
     let file = File::create(&tmp)?;
@@ -79,6 +83,9 @@ mod tests {
         let panicked = std::panic::catch_unwind(|| write_atomic(&path, |_| panic!("writer panics")));
         assert!(panicked.is_err());
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
-        assert!(write_atomic(&dir.path().join("missing/dir/b.txt"), |_| Ok(())).is_err());
+        write_atomic(&dir.path().join("new/dir/b.txt"), |w| w.write_all(b"b")).unwrap();
+        assert_eq!(fs::read(dir.path().join("new/dir/b.txt")).unwrap(), b"b");
+        // A parent that is a file cannot be created.
+        assert!(write_atomic(&path.join("b.txt"), |_| Ok(())).is_err());
     }
 }
