@@ -30,7 +30,7 @@
 //! conventions: [`read_cloud`], [`write_cloud`].
 
 mod ascii;
-pub mod atomic;
+
 mod binary;
 pub mod cloud;
 mod column;
@@ -41,7 +41,7 @@ mod types;
 mod view;
 mod write;
 
-pub use atomic::write_atomic;
+pub use crate::atomic::{self, write_atomic};
 pub use cloud::{cloud_from_view, cloud_to_vec, parse_cloud, read_cloud, write_cloud};
 pub use column::{Column, ColumnRef, ConvertError, ListColumn, ListRef, PlyScalar};
 pub use error::PlyError;
