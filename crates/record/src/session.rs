@@ -1,0 +1,414 @@
+//! Recording one session: simulator + lidar → the UTIn3D layout (see the crate docs).
+
+use crate::actors;
+use crate::scene::{HistoryScene, Snapshot};
+use crate::world_file::{SolidRecord, WorldRecord};
+use foresee_core::{Iso3, Stamp, Trajectory, interpolate_pose};
+use foresee_io::ply::{PlyError, PlyFormat, write_cloud};
+use foresee_io::{Dataset, StoreError};
+use foresee_lidar::{Bvh, FrameRequest, LidarConfig, ScanError, ScanScratch, noise_key, scan_frame};
+use foresee_sim::{ActorState, SimConfig, SimError, Simulation, World};
+use serde::{Deserialize, Serialize};
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// What a session is for (paper §IV-A: map building needs an empty building first, then
+/// refinement sessions where the furniture has moved).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SessionKind {
+    /// No people: for building the map.
+    Mapping,
+    /// Few people (0.02 /m² unless a density is given), furniture drawn anew.
+    Refinement,
+    /// A crowd at the given density (Flow2 = 0.14 /m² by default).
+    Crowd,
+}
+
+impl SessionKind {
+    /// The crowd density used when none is given, people per m².
+    pub fn default_density_per_m2(self) -> f64 {
+        match self {
+            SessionKind::Mapping => 0.0,
+            SessionKind::Refinement => 0.02,
+            SessionKind::Crowd => 0.14,
+        }
+    }
+
+    /// Offset of the default session name, so that kinds recorded with the same seed do
+    /// not collide, minutes.
+    fn name_offset_min(self) -> i64 {
+        match self {
+            SessionKind::Mapping => 0,
+            SessionKind::Refinement => 10,
+            SessionKind::Crowd => 20,
+        }
+    }
+}
+
+/// Everything that defines a recording. Written to `sim/session.toml`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordOptions {
+    /// World name (built-in name or file stem), for the record.
+    pub world_name: String,
+    /// The world description.
+    #[serde(skip)]
+    pub world: Option<Arc<World>>,
+    /// Seed of the furniture draw (tables and chairs). Sessions of one map share the
+    /// building; their furniture differs with this seed.
+    pub furniture_seed: u64,
+    /// Seed of the crowd, odometry and lidar noise.
+    pub seed: u64,
+    /// Length of the recording, s (positive).
+    pub duration_s: f64,
+    /// Simulated time before the first frame, s (lets the crowd spread out).
+    pub warmup_s: f64,
+    /// The session's purpose.
+    pub kind: SessionKind,
+    /// Crowd density override, people per m² (default: the kind's).
+    pub density_per_m2: Option<f64>,
+    /// Session name; default `YYYY-MM-DD_HH-MM-SS` derived from the seed and kind.
+    pub name: Option<String>,
+    /// Simulator parameters.
+    pub sim: SimConfig,
+    /// Lidar parameters.
+    pub lidar: LidarConfig,
+}
+
+impl RecordOptions {
+    /// Options for a world with the paper's simulator and lidar.
+    pub fn new(world_name: &str, world: World, kind: SessionKind, seed: u64, duration_s: f64) -> RecordOptions {
+        RecordOptions {
+            world_name: world_name.to_string(),
+            world: Some(Arc::new(world)),
+            furniture_seed: seed,
+            seed,
+            duration_s,
+            warmup_s: 2.0,
+            kind,
+            density_per_m2: None,
+            name: None,
+            sim: SimConfig::paper(),
+            lidar: LidarConfig::default(),
+        }
+    }
+
+    /// The session name: the given one or a date derived from the seed.
+    pub fn session_name(&self) -> String {
+        self.name.clone().unwrap_or_else(|| {
+            // 2025-01-01 00:00:00 UTC + one hour per seed + the kind's offset.
+            let epoch = 1_735_689_600 + self.seed as i64 % 100_000 * 3600 + self.kind.name_offset_min() * 60;
+            crate::session::date_name(epoch)
+        })
+    }
+
+    fn density(&self) -> f64 {
+        self.density_per_m2.unwrap_or_else(|| self.kind.default_density_per_m2())
+    }
+}
+
+/// What was recorded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordSummary {
+    /// Session name.
+    pub session: String,
+    /// Frames written.
+    pub frames: usize,
+    /// Points written.
+    pub points: u64,
+    /// Actors in the crowd.
+    pub actors: usize,
+    /// Steps in which the robot touched an obstacle.
+    pub contacts: u64,
+    /// False when the session existed and was skipped.
+    pub recorded: bool,
+}
+
+/// Why a recording failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// An option is invalid.
+    #[error("invalid recording option '{field}': {reason}")]
+    Option {
+        /// The option.
+        field: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The world or simulation cannot start.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The world is invalid.
+    #[error(transparent)]
+    World(#[from] foresee_sim::WorldError),
+    /// The lidar failed.
+    #[error("frame {frame}: {source}")]
+    Scan {
+        /// Frame index.
+        frame: usize,
+        /// The error.
+        source: ScanError,
+    },
+    /// Writing a PLY failed.
+    #[error(transparent)]
+    Ply(#[from] PlyError),
+    /// The dataset layout.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// Another file.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+}
+
+fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> RecordError + '_ {
+    move |source| RecordError::Io { path: path.to_path_buf(), source }
+}
+
+/// `YYYY-MM-DD_HH-MM-SS` of a Unix time (UTC).
+pub fn date_name(epoch_s: i64) -> String {
+    let days = epoch_s.div_euclid(86_400);
+    let secs = epoch_s.rem_euclid(86_400);
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}_{:02}-{:02}-{:02}", secs / 3600, secs / 60 % 60, secs % 60)
+}
+
+/// Unix time of a `YYYY-MM-DD_HH-MM-SS` name (UTC), if it is one.
+pub fn epoch_of_name(name: &str) -> Option<i64> {
+    foresee_io::store::parse_session_date(name)?;
+    let n = |a: usize, b: usize| name.get(a..b).and_then(|s| s.parse::<i64>().ok());
+    let (y, m, d) = (n(0, 4)?, n(5, 7)?, n(8, 10)?);
+    let (hh, mm, ss) = (n(11, 13)?, n(14, 16)?, n(17, 19)?);
+    if !(1..=12).contains(&m) || !(1..=31).contains(&d) || hh > 23 || mm > 59 || ss > 60 {
+        return None;
+    }
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y.rem_euclid(400);
+    let mp = if m > 2 { m - 3 } else { m + 9 };
+    let doy = (153 * mp + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    Some(days * 86_400 + hh * 3600 + mm * 60 + ss)
+}
+
+fn validate(opts: &RecordOptions) -> Result<(), RecordError> {
+    let bad = |field: &'static str, reason: String| Err(RecordError::Option { field, reason });
+    if !(opts.duration_s.is_finite() && opts.duration_s > 0.0) {
+        return bad("duration", format!("must be a positive number of seconds, got {}", opts.duration_s));
+    }
+    if !(opts.warmup_s.is_finite() && opts.warmup_s >= 0.0) {
+        return bad("warmup", format!("must be ≥ 0 s, got {}", opts.warmup_s));
+    }
+    let density = opts.density();
+    if !(density.is_finite() && (0.0..=2.0).contains(&density)) {
+        return bad("density", format!("must be in [0, 2] people per m², got {density}"));
+    }
+    let name = opts.session_name();
+    if name.is_empty() || name.starts_with('.') || name.contains(['/', '\\']) {
+        return bad("name", format!("'{name}' is not a usable folder name"));
+    }
+    opts.lidar.validate().map_err(|e| RecordError::Option { field: "lidar", reason: e.to_string() })?;
+    Ok(())
+}
+
+/// Records a session into `dataset`, calling `progress(done, total)` after each frame.
+/// A complete session of the same name is left as it is (`recorded: false`).
+pub fn record_session(
+    dataset: &Dataset,
+    opts: &RecordOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<RecordSummary, RecordError> {
+    validate(opts)?;
+    let name = opts.session_name();
+    let final_session = dataset.session_unchecked(&name);
+    let complete_marker = final_session.sim_dir().join("session.toml");
+    if complete_marker.exists() {
+        let frames = final_session.frames()?.len();
+        return Ok(RecordSummary { session: name, frames, points: 0, actors: 0, contacts: 0, recorded: false });
+    }
+    let world = opts.world.as_ref().ok_or(RecordError::Option { field: "world", reason: "no world given".into() })?;
+    let tmp_name = format!(".{name}.partial");
+    let session = dataset.session_unchecked(&tmp_name);
+    if session.run_dir().exists() {
+        std::fs::remove_dir_all(session.run_dir()).map_err(io(&session.run_dir()))?;
+    }
+    for dir in [session.frames_dir(), session.gt_frames_dir(), session.sim_dir()] {
+        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    }
+
+    let mut sim_cfg = opts.sim;
+    sim_cfg.crowd.density_per_m2 = opts.density();
+    if opts.density() == 0.0 {
+        sim_cfg.crowd.density_jitter_per_m2 = 0.0;
+    }
+    let instance = Arc::new(world.instantiate_with(opts.furniture_seed, &sim_cfg.flow)?);
+    write_world(&session.sim_dir().join("world.json"), opts, &instance)?;
+    let mut sim = Simulation::from_instance(instance.clone(), sim_cfg, opts.seed)?;
+    let statics = Bvh::new(instance.solids.clone());
+
+    let period = opts.lidar.period_s();
+    let n_frames = (opts.duration_s / period + 1e-9).floor() as usize;
+    let epoch = epoch_of_name(&name).unwrap_or(0);
+    let base_from_sensor = opts.lidar.base_from_sensor();
+    let mut summary =
+        RecordSummary { session: name.clone(), frames: 0, points: 0, actors: sim.actor_states().len(), contacts: 0, recorded: true };
+
+    let actors_path = session.sim_dir().join("actors.csv");
+    let mut actors_out = std::io::BufWriter::new(std::fs::File::create(&actors_path).map_err(io(&actors_path))?);
+    writeln!(actors_out, "{}", actors::HEADER).map_err(io(&actors_path))?;
+
+    sim.run_until(opts.warmup_s);
+    let mut snapshots: Vec<Snapshot> = vec![snapshot(&sim)];
+    let mut odom: Vec<(f64, Iso3)> = vec![(sim.time_s(), sim.odom_world_from_base())];
+    let (mut gt_stamps, mut gt_poses, mut loc_poses) = (Vec::new(), Vec::new(), Vec::new());
+    let mut cloud = foresee_core::PointCloud::default();
+    let mut scratch = ScanScratch::default();
+    let mut rows = String::new();
+    let mut interp = Vec::new();
+    for k in 0..n_frames {
+        let t0 = opts.warmup_s + k as f64 * period;
+        let t1 = t0 + period;
+        while sim.time_s() < t1 - 1e-9 {
+            sim.step();
+            snapshots.push(snapshot(&sim));
+            odom.push((sim.time_s(), sim.odom_world_from_base()));
+        }
+        // Keep the last snapshot at or before t0 and everything after.
+        let keep_from = snapshots.partition_point(|s| s.t_s <= t0 + 1e-9).saturating_sub(1);
+        snapshots.drain(..keep_from);
+        let keep_from = odom.partition_point(|s| s.0 <= t0 + 1e-9).saturating_sub(1);
+        odom.drain(..keep_from);
+
+        let scene = HistoryScene { snapshots: &snapshots, base_from_sensor };
+        scan_frame(
+            &opts.lidar,
+            &statics,
+            &scene,
+            FrameRequest { start_s: t0, noise_key: noise_key(opts.seed, k as u64) },
+            &mut cloud,
+            &mut scratch,
+        )
+        .map_err(|source| RecordError::Scan { frame: k, source })?;
+
+        let stamp = Stamp(epoch * 1_000_000_000).offset(t0 - opts.warmup_s);
+        let categories = cloud.category.take().unwrap_or_default();
+        write_cloud(&session.frame_path(stamp), &cloud, PlyFormat::BinaryLittleEndian)?;
+        foresee_io::labels::write_categories(&session.gt_frame_path(stamp), &categories)?;
+        cloud.category = Some(categories);
+
+        gt_stamps.push(stamp);
+        gt_poses.push(pose_at(&snapshots, t0));
+        loc_poses.push(odom_at(&odom, t0));
+        actors_at(&snapshots, t0, &mut interp);
+        rows.clear();
+        actors::append_rows(&mut rows, stamp, &interp);
+        actors_out.write_all(rows.as_bytes()).map_err(io(&actors_path))?;
+
+        summary.frames += 1;
+        summary.points += cloud.len() as u64;
+        progress(k + 1, n_frames);
+    }
+    actors_out.flush().map_err(io(&actors_path))?;
+    drop(actors_out);
+    summary.contacts = sim.contact_count();
+
+    let traj = |poses: Vec<Iso3>| {
+        Trajectory::new(gt_stamps.clone(), poses).map_err(|e| RecordError::Option { field: "duration", reason: e.to_string() })
+    };
+    foresee_io::poses::write_poses(&session.gt_pose_path(), &traj(gt_poses)?)?;
+    foresee_io::poses::write_poses(&session.loc_pose_path(), &traj(loc_poses)?)?;
+    let meta = toml::to_string_pretty(opts).map_err(|e| RecordError::Option { field: "options", reason: e.to_string() })?;
+    let meta_path = session.sim_dir().join("session.toml");
+    std::fs::write(&meta_path, meta).map_err(io(&meta_path))?;
+
+    if final_session.run_dir().exists() {
+        // An incomplete earlier session of this name (no session.toml): replace it.
+        std::fs::remove_dir_all(final_session.run_dir()).map_err(io(&final_session.run_dir()))?;
+    }
+    std::fs::rename(session.run_dir(), final_session.run_dir()).map_err(io(&final_session.run_dir()))?;
+    Ok(summary)
+}
+
+fn snapshot(sim: &Simulation) -> Snapshot {
+    Snapshot { t_s: sim.time_s(), world_from_base: sim.world_from_base(), actors: sim.actor_states().to_vec() }
+}
+
+fn bracket(times: impl Fn(usize) -> f64, n: usize, t: f64) -> (usize, f64) {
+    let mut j = 1;
+    while j < n - 1 && times(j) < t {
+        j += 1;
+    }
+    let (a, b) = (times(j - 1), times(j));
+    (j - 1, ((t - a) / (b - a)).clamp(0.0, 1.0))
+}
+
+fn pose_at(s: &[Snapshot], t: f64) -> Iso3 {
+    if s.len() < 2 {
+        return s[0].world_from_base;
+    }
+    let (i, a) = bracket(|k| s[k].t_s, s.len(), t);
+    interpolate_pose(&s[i].world_from_base, &s[i + 1].world_from_base, a)
+}
+
+fn odom_at(s: &[(f64, Iso3)], t: f64) -> Iso3 {
+    if s.len() < 2 {
+        return s[0].1;
+    }
+    let (i, a) = bracket(|k| s[k].0, s.len(), t);
+    interpolate_pose(&s[i].1, &s[i + 1].1, a)
+}
+
+fn actors_at(s: &[Snapshot], t: f64, out: &mut Vec<ActorState>) {
+    out.clear();
+    if s.len() < 2 {
+        out.extend_from_slice(&s[0].actors);
+        return;
+    }
+    let (i, a) = bracket(|k| s[k].t_s, s.len(), t);
+    out.extend(s[i].actors.iter().zip(&s[i + 1].actors).map(|(x, y)| ActorState::lerp(x, y, a)));
+}
+
+fn write_world(path: &std::path::Path, opts: &RecordOptions, w: &foresee_sim::WorldInstance) -> Result<(), RecordError> {
+    let rec = WorldRecord {
+        name: opts.world_name.clone(),
+        furniture_seed: opts.furniture_seed,
+        bounds_min: [w.bounds_min.x, w.bounds_min.y],
+        bounds_max: [w.bounds_max.x, w.bounds_max.y],
+        solids: w.solids.iter().map(SolidRecord::from_solid).collect(),
+    };
+    let text = serde_json::to_string(&rec).map_err(|e| RecordError::Option { field: "world", reason: e.to_string() })?;
+    std::fs::write(path, text).map_err(io(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dates_round_trip() {
+        assert_eq!(date_name(0), "1970-01-01_00-00-00");
+        assert_eq!(date_name(1_638_806_400), "2021-12-06_16-00-00");
+        assert_eq!(epoch_of_name("2021-12-06_16-00-00"), Some(1_638_806_400));
+        for e in [951_782_400i64, 1_709_164_800, 1_735_689_600 + 86_399] {
+            assert_eq!(epoch_of_name(&date_name(e)), Some(e));
+        }
+        assert_eq!(epoch_of_name("2021-13-06_16-00-00"), None);
+        assert_eq!(epoch_of_name("nope"), None);
+    }
+}
