@@ -8,8 +8,11 @@
 //! the `lidar_bench` example). The hits are exactly those of [`BruteForce`](crate::BruteForce):
 //! the same intersection routines, the same tie rule, conservative node boxes.
 
+pub(crate) mod wide;
+
 use crate::geom::{Aabb, Solid};
-use crate::raycast::{Hit, HitTarget, Ray, RayCaster, better, intersect_shape};
+use crate::raycast::{Hit, HitTarget, PreparedShape, Ray, RayCaster, better};
+use wide::{EMPTY, LEAF_BIT, Node4, WideRay};
 
 /// Number of SAH bins per axis.
 const BINS: usize = 16;
@@ -20,10 +23,10 @@ const TRAVERSAL_COST: f64 = 1.0;
 /// Cost of one primitive test.
 const INTERSECT_COST: f64 = 1.5;
 /// Depth limit; the traversal stack is one slot per level.
-const MAX_DEPTH: usize = 60;
+const MAX_DEPTH: usize = 40;
 
 #[derive(Debug, Clone, Copy)]
-struct Node {
+pub(crate) struct Node {
     bounds: Aabb,
     /// Interior: index of the left child (the right one follows). Leaf: first primitive.
     first: u32,
@@ -35,9 +38,14 @@ struct Node {
 /// to [`Bvh::new`].
 #[derive(Debug, Clone, Default)]
 pub struct Bvh {
+    /// The binary SAH tree (kept for its root bounds and diagnostics).
     nodes: Vec<Node>,
-    /// Solids in leaf order (memory locality during traversal).
-    leaf_solids: Vec<Solid>,
+    /// The 4-wide traversal tree.
+    wide: Vec<Node4>,
+    /// `(first, count)` of each leaf in the leaf order.
+    leaves: Vec<(u32, u32)>,
+    /// Prepared shapes in leaf order (memory locality during traversal).
+    leaf_shapes: Vec<PreparedShape>,
     /// Original index of each leaf-order solid.
     leaf_ids: Vec<u32>,
     /// Solids in the caller's order.
@@ -67,8 +75,10 @@ impl Bvh {
             build(&mut nodes, &mut items, 0, 0, 0);
         }
         let leaf_ids: Vec<u32> = items.iter().map(|it| it.id).collect();
-        let leaf_solids = leaf_ids.iter().map(|&i| solids[i as usize]).collect();
-        Bvh { nodes, leaf_solids, leaf_ids, solids }
+        let leaf_shapes = leaf_ids.iter().map(|&i| PreparedShape::new(&solids[i as usize].shape)).collect();
+        let (mut wide, mut leaves) = (Vec::new(), Vec::new());
+        wide::collapse(&nodes, &mut wide, &mut leaves);
+        Bvh { nodes, wide, leaves, leaf_shapes, leaf_ids, solids }
     }
 
     /// The solids, in the caller's order (the order hit indices refer to).
@@ -76,9 +86,9 @@ impl Bvh {
         &self.solids
     }
 
-    /// Number of nodes (diagnostics).
-    pub fn node_count(&self) -> usize {
-        self.nodes.len()
+    /// Number of binary nodes and of 4-wide traversal nodes (diagnostics).
+    pub fn node_count(&self) -> (usize, usize) {
+        (self.nodes.len(), self.wide.len())
     }
 
     /// Bounds of everything, or `None` when empty.
@@ -184,81 +194,65 @@ fn partition(items: &mut [BuildItem], left: impl Fn(&BuildItem) -> bool) -> usiz
     mid
 }
 
-/// Ray–box slab test; the entry distance when the box is met within `[0, t_max]`.
-#[inline(always)]
-pub(crate) fn slab(b: &Aabb, o: &[f64; 3], inv: &[f64; 3], t_max: f64) -> Option<f64> {
-    let mut t0 = 0.0_f64;
-    let mut t1 = t_max;
-    for k in 0..3 {
-        let a = (b.min[k] - o[k]) * inv[k];
-        let c = (b.max[k] - o[k]) * inv[k];
-        // `min`/`max` drop a NaN (0 · ∞ on a ray lying in a slab plane): conservative.
-        t0 = t0.max(a.min(c));
-        t1 = t1.min(a.max(c));
-    }
-    (t0 <= t1).then_some(t0)
-}
+/// Depth-first traversal stack capacity (a power of two ≥ 3 entries per 4-wide level,
+/// indices are masked so that the bounds checks vanish).
+const STACK: usize = 128;
+const _: () = assert!(STACK >= 3 * MAX_DEPTH / 2 + 4 && STACK.is_power_of_two());
 
 impl RayCaster for Bvh {
+    fn solids(&self) -> &[Solid] {
+        &self.solids
+    }
+
     fn cast_solids(&self, ray: &Ray, t_max: f64) -> Option<Hit> {
-        let root = self.nodes.first()?;
-        let o = [ray.origin.x, ray.origin.y, ray.origin.z];
-        let inv = [1.0 / ray.dir.x, 1.0 / ray.dir.y, 1.0 / ray.dir.z];
+        if self.wide.is_empty() {
+            return None;
+        }
+        let wr = WideRay::new(ray);
+        // The f32 limit is rounded up (conservative).
+        let f32_limit = |t: f64| (t as f32).next_up();
         let mut limit = t_max;
-        slab(&root.bounds, &o, &inv, limit)?;
         let mut best: Option<Hit> = None;
-        let mut stack = [0u32; MAX_DEPTH + 2];
-        let mut sp = 0usize;
-        let mut node = 0usize;
-        loop {
-            let n = &self.nodes[node];
-            if n.count > 0 {
-                let first = n.first as usize;
-                for i in first..first + n.count as usize {
+        let mut stack = [(0u32, 0.0f32); STACK];
+        stack[0] = (0, 0.0);
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let (r, t_entry) = stack[sp & (STACK - 1)];
+            if t_entry > f32_limit(limit) {
+                continue;
+            }
+            if r & LEAF_BIT != 0 {
+                let (first, count) = self.leaves[(r & !LEAF_BIT) as usize];
+                for i in first as usize..(first + count) as usize {
                     let id = self.leaf_ids[i];
-                    if let Some(h) = intersect_shape(&self.leaf_solids[i].shape, ray, limit)
+                    if let Some(h) = self.leaf_shapes[i].intersect(ray, limit)
                         && better(h.distance_m, id, &best)
                     {
                         limit = h.distance_m;
                         best = Some(Hit { distance_m: h.distance_m, target: HitTarget::Solid(id), normal: h.normal });
                     }
                 }
-            } else {
-                let l = n.first as usize;
-                let tl = slab(&self.nodes[l].bounds, &o, &inv, limit);
-                let tr = slab(&self.nodes[l + 1].bounds, &o, &inv, limit);
-                match (tl, tr) {
-                    (Some(a), Some(b)) => {
-                        let (near, far) = if a <= b { (l, l + 1) } else { (l + 1, l) };
-                        stack[sp] = far as u32;
-                        sp += 1;
-                        node = near;
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        node = l;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        node = l + 1;
-                        continue;
-                    }
-                    (None, None) => {}
-                }
+                continue;
             }
-            // Pop the next node still worth visiting.
-            loop {
-                if sp == 0 {
-                    return best;
-                }
-                sp -= 1;
-                let cand = stack[sp] as usize;
-                if slab(&self.nodes[cand].bounds, &o, &inv, limit).is_some() {
-                    node = cand;
-                    break;
+            let node = &self.wide[r as usize];
+            let t = wr.hit4(node, f32_limit(limit));
+            // Push the hit children far to near (insertion into the stack top), so the
+            // nearest is popped first.
+            let base = sp;
+            for (&ti, &child) in t.iter().zip(&node.child) {
+                if ti < f32::INFINITY && child != EMPTY {
+                    let mut j = sp;
+                    while j > base && stack[(j - 1) & (STACK - 1)].1 < ti {
+                        stack[j & (STACK - 1)] = stack[(j - 1) & (STACK - 1)];
+                        j -= 1;
+                    }
+                    stack[j & (STACK - 1)] = (child, ti);
+                    sp += 1;
                 }
             }
         }
+        best
     }
 }
 
@@ -291,7 +285,7 @@ mod tests {
             owner: 1,
         };
         let bvh = Bvh::new(vec![s; 100]);
-        assert!(bvh.node_count() > 1);
+        assert!(bvh.node_count().0 > 1);
         let r = Ray { origin: Point3::new(0.0, 0.0, 1.0), dir: Vector3::x() };
         assert_eq!(bvh.cast_solids(&r, 10.0).unwrap().target, HitTarget::Solid(0));
     }

@@ -86,9 +86,9 @@ impl Aabb {
     #[inline]
     pub fn grow_point(&self, p: [f64; 3]) -> Aabb {
         let mut b = *self;
-        for k in 0..3 {
-            b.min[k] = b.min[k].min(p[k]);
-            b.max[k] = b.max[k].max(p[k]);
+        for (k, v) in p.into_iter().enumerate() {
+            b.min[k] = b.min[k].min(v);
+            b.max[k] = b.max[k].max(v);
         }
         b
     }

@@ -281,6 +281,16 @@ mod tests {
     }
 
     #[test]
+    fn serde_round_trip_and_unknown_fields() {
+        let c = LidarConfig::vlp32c();
+        let text = serde_json::to_string(&c).unwrap();
+        assert_eq!(serde_json::from_str::<LidarConfig>(&text).unwrap(), c);
+        let partial: LidarConfig = serde_json::from_str(r#"{"columns": 512, "spin": "counter_clockwise"}"#).unwrap();
+        assert_eq!((partial.columns, partial.spin, partial.beams()), (512, Spin::CounterClockwise, 32));
+        assert!(serde_json::from_str::<LidarConfig>(r#"{"colums": 512}"#).is_err());
+    }
+
+    #[test]
     fn errors_name_the_field() {
         let bad = |f: fn(&mut LidarConfig)| {
             let mut c = LidarConfig::default();

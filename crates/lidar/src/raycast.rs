@@ -59,6 +59,9 @@ pub trait RayCaster {
     /// not considered.
     fn cast_solids(&self, ray: &Ray, t_max: f64) -> Option<Hit>;
 
+    /// The solids, indexed as in the hits.
+    fn solids(&self) -> &[Solid];
+
     /// The nearest hit among the floor and the solids (a solid exactly as far as the floor
     /// wins, as it stands on it).
     fn cast(&self, ray: &Ray, t_max: f64) -> Option<Hit> {
@@ -96,23 +99,101 @@ pub fn intersect_floor(ray: &Ray, t_max: f64) -> Option<SurfaceHit> {
 /// The entry point of `ray` into `shape`, if `0 < t <= t_max`.
 #[inline]
 pub fn intersect_shape(shape: &Shape, ray: &Ray, t_max: f64) -> Option<SurfaceHit> {
-    let hit = match *shape {
-        Shape::Box { center, half_extents, yaw_rad } => intersect_box(ray, center, half_extents, yaw_rad),
-        Shape::Cylinder { center_xy, radius, z_min, z_max } => intersect_cylinder(ray, center_xy, radius, z_min, z_max),
-        Shape::Capsule { a, b, radius } => intersect_capsule(ray, a, b, radius),
-        Shape::Sphere { center, radius } => intersect_sphere(ray, center, radius),
-    }?;
-    (hit.distance_m > 0.0 && hit.distance_m <= t_max).then_some(hit)
+    PreparedShape::new(shape).intersect(ray, t_max)
+}
+
+/// A [`Shape`] with the per-shape constants of its intersection routine precomputed
+/// (the yaw's sine and cosine, the capsule's unit axis). Every caster intersects these,
+/// so all give bit-identical distances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PreparedShape {
+    /// Upright yawed box.
+    Box {
+        /// Centre.
+        center: Point3<f64>,
+        /// Half extents in the box frame.
+        half: [f64; 3],
+        /// cos(yaw).
+        cos: f64,
+        /// sin(yaw).
+        sin: f64,
+    },
+    /// Vertical cylinder.
+    Cylinder {
+        /// Axis position.
+        center_xy: [f64; 2],
+        /// Radius.
+        radius: f64,
+        /// Bottom.
+        z_min: f64,
+        /// Top.
+        z_max: f64,
+    },
+    /// Capsule of non-zero length.
+    Capsule {
+        /// First end of the axis.
+        a: Point3<f64>,
+        /// Unit axis from `a` to the other end.
+        axis: Vector3<f64>,
+        /// Axis length.
+        len: f64,
+        /// Radius.
+        radius: f64,
+    },
+    /// Sphere (also a zero-length capsule).
+    Sphere {
+        /// Centre.
+        center: Point3<f64>,
+        /// Radius.
+        radius: f64,
+    },
+}
+
+impl PreparedShape {
+    /// Precomputes the constants of `shape`.
+    pub fn new(shape: &Shape) -> Self {
+        match *shape {
+            Shape::Box { center, half_extents, yaw_rad } => {
+                let (sin, cos) = yaw_rad.sin_cos();
+                PreparedShape::Box { center, half: [half_extents.x, half_extents.y, half_extents.z], cos, sin }
+            }
+            Shape::Cylinder { center_xy, radius, z_min, z_max } => {
+                PreparedShape::Cylinder { center_xy, radius, z_min, z_max }
+            }
+            Shape::Capsule { a, b, radius } => {
+                let len = (b - a).norm();
+                if len == 0.0 {
+                    PreparedShape::Sphere { center: a, radius }
+                } else {
+                    PreparedShape::Capsule { a, axis: (b - a) / len, len, radius }
+                }
+            }
+            Shape::Sphere { center, radius } => PreparedShape::Sphere { center, radius },
+        }
+    }
+
+    /// The entry point of `ray`, if `0 < t <= t_max`.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_max: f64) -> Option<SurfaceHit> {
+        let hit = match *self {
+            PreparedShape::Box { center, half, cos, sin } => intersect_box(ray, center, half, cos, sin),
+            PreparedShape::Cylinder { center_xy, radius, z_min, z_max } => {
+                intersect_cylinder(ray, center_xy, radius, z_min, z_max)
+            }
+            PreparedShape::Capsule { a, axis, len, radius } => intersect_capsule(ray, a, axis, len, radius),
+            PreparedShape::Sphere { center, radius } => intersect_sphere(ray, center, radius),
+        }?;
+        (hit.distance_m > 0.0 && hit.distance_m <= t_max).then_some(hit)
+    }
 }
 
 /// Upright box rotated by `yaw` about z: slab test in the box frame.
-fn intersect_box(ray: &Ray, center: Point3<f64>, half: Vector3<f64>, yaw: f64) -> Option<SurfaceHit> {
-    let (s, c) = yaw.sin_cos();
+#[inline]
+fn intersect_box(ray: &Ray, center: Point3<f64>, h: [f64; 3], c: f64, s: f64) -> Option<SurfaceHit> {
     let o = ray.origin - center;
     // Rotate by −yaw into the box frame.
     let p = [c * o.x + s * o.y, -s * o.x + c * o.y, o.z];
     let d = [c * ray.dir.x + s * ray.dir.y, -s * ray.dir.x + c * ray.dir.y, ray.dir.z];
-    let h = [half.x, half.y, half.z];
     let mut t_near = f64::NEG_INFINITY;
     let mut t_far = f64::INFINITY;
     let mut axis = 0;
@@ -147,6 +228,7 @@ fn intersect_box(ray: &Ray, center: Point3<f64>, half: Vector3<f64>, yaw: f64) -
 }
 
 /// Vertical finite cylinder with flat caps: circle interval ∩ height slab.
+#[inline]
 fn intersect_cylinder(ray: &Ray, cxy: [f64; 2], r: f64, z_min: f64, z_max: f64) -> Option<SurfaceHit> {
     let (ox, oy) = (ray.origin.x - cxy[0], ray.origin.y - cxy[1]);
     let (dx, dy, dz) = (ray.dir.x, ray.dir.y, ray.dir.z);
@@ -191,6 +273,7 @@ fn intersect_cylinder(ray: &Ray, cxy: [f64; 2], r: f64, z_min: f64, z_max: f64) 
 }
 
 /// Sphere: entry root of the quadratic.
+#[inline]
 fn intersect_sphere(ray: &Ray, center: Point3<f64>, r: f64) -> Option<SurfaceHit> {
     let oc = ray.origin - center;
     let a = ray.dir.norm_squared();
@@ -211,13 +294,8 @@ fn intersect_sphere(ray: &Ray, center: Point3<f64>, r: f64) -> Option<SurfaceHit
 /// Capsule = points within `r` of segment `a`–`b`. Convexity makes the entry point either
 /// the entry into the infinite cylinder around the axis (when it projects inside the
 /// segment) or the entry into the end sphere on the side it projects to.
-fn intersect_capsule(ray: &Ray, a: Point3<f64>, b: Point3<f64>, r: f64) -> Option<SurfaceHit> {
-    let axis = b - a;
-    let len = axis.norm();
-    if len == 0.0 {
-        return intersect_sphere(ray, a, r);
-    }
-    let u = axis / len;
+#[inline]
+fn intersect_capsule(ray: &Ray, a: Point3<f64>, u: Vector3<f64>, len: f64, r: f64) -> Option<SurfaceHit> {
     let oa = ray.origin - a;
     let du = ray.dir.dot(&u);
     let ou = oa.dot(&u);
@@ -230,7 +308,7 @@ fn intersect_capsule(ray: &Ray, a: Point3<f64>, b: Point3<f64>, r: f64) -> Optio
         if w.norm_squared() > r * r {
             return None;
         }
-        if du > 0.0 { a } else { b }
+        if du > 0.0 { a } else { a + len * u }
     } else {
         let bq = v.dot(&w);
         let cq = w.norm_squared() - r * r;
@@ -247,7 +325,7 @@ fn intersect_capsule(ray: &Ray, a: Point3<f64>, b: Point3<f64>, r: f64) -> Optio
             let normal = (w + t * v) / r;
             return Some(SurfaceHit { distance_m: t, normal });
         }
-        if s < 0.0 { a } else { b }
+        if s < 0.0 { a } else { a + len * u }
     };
     intersect_sphere(ray, end, r)
 }
@@ -255,29 +333,34 @@ fn intersect_capsule(ray: &Ray, a: Point3<f64>, b: Point3<f64>, r: f64) -> Optio
 /// The reference caster: tests every solid.
 #[derive(Debug, Clone, Default)]
 pub struct BruteForce {
-    /// The solids, indexed as in the hits.
-    pub solids: Vec<Solid>,
+    solids: Vec<Solid>,
+    prepared: Vec<PreparedShape>,
 }
 
 impl BruteForce {
     /// A caster over these solids.
     pub fn new(solids: Vec<Solid>) -> Self {
-        BruteForce { solids }
+        let prepared = solids.iter().map(|s| PreparedShape::new(&s.shape)).collect();
+        BruteForce { solids, prepared }
     }
 }
 
 impl RayCaster for BruteForce {
     fn cast_solids(&self, ray: &Ray, t_max: f64) -> Option<Hit> {
-        cast_slice(&self.solids, ray, t_max)
+        cast_prepared(&self.prepared, ray, t_max)
+    }
+
+    fn solids(&self) -> &[Solid] {
+        &self.solids
     }
 }
 
-/// Brute-force nearest hit over a slice (indices are slice positions).
-pub fn cast_slice(solids: &[Solid], ray: &Ray, t_max: f64) -> Option<Hit> {
+/// Brute-force nearest hit over prepared shapes (indices are slice positions).
+pub fn cast_prepared(shapes: &[PreparedShape], ray: &Ray, t_max: f64) -> Option<Hit> {
     let mut best: Option<Hit> = None;
     let mut limit = t_max;
-    for (i, s) in solids.iter().enumerate() {
-        if let Some(h) = intersect_shape(&s.shape, ray, limit)
+    for (i, s) in shapes.iter().enumerate() {
+        if let Some(h) = s.intersect(ray, limit)
             && better(h.distance_m, i as u32, &best)
         {
             limit = h.distance_m;
