@@ -1,0 +1,128 @@
+//! The input tensor: a Spatiotemporal Occupancy Grid Map.
+
+use foresee_core::Stamp;
+
+use crate::RiskError;
+
+/// Number of SOGM class channels: permanent, movable, dynamic.
+pub const SOGM_CLASSES: usize = 3;
+
+/// The class channels of a SOGM (paper §IV-B).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SogmClass {
+    /// Walls, furniture that never moves.
+    Permanent = 0,
+    /// Objects that can move but are still (parked chairs, standing people).
+    Movable = 1,
+    /// Moving objects (walking people).
+    Dynamic = 2,
+}
+
+/// Per-class occupancy probabilities on a 2D+t grid.
+///
+/// Layout: `data[((t * 3 + class) * h + row) * w + col]`, row along +y, col along +x.
+/// Cell `(row, col)` covers `[origin + col*cell, origin + (col+1)*cell)` in x (and the same in y),
+/// so its centre is at `origin + (col + 0.5) * cell_m`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sogm {
+    /// Stamp of the lidar frame the prediction was made from.
+    pub stamp: Stamp,
+    /// Number of time layers (40 for the network's 4 s horizon).
+    pub t_steps: usize,
+    /// Rows (y).
+    pub h: usize,
+    /// Columns (x).
+    pub w: usize,
+    /// Cell size in metres (0.12 in the paper).
+    pub cell_m: f64,
+    /// World x, y of the corner of cell (0, 0), metres.
+    pub origin_xy: [f64; 2],
+    /// Time between layers in seconds (0.1 in the paper).
+    pub dt_s: f64,
+    /// Time of layer 0 after `stamp`, in seconds: 0.1 for the network output (layers
+    /// t = 0.1 … 4.0 s), 0.0 when the tensor starts with the current (t = 0) layer.
+    pub t0_s: f64,
+    /// Probabilities in [0, 1], layout above.
+    pub data: Vec<f32>,
+}
+
+impl Sogm {
+    /// An all-zero SOGM with the given geometry.
+    #[allow(clippy::too_many_arguments)]
+    pub fn zeros(
+        stamp: Stamp,
+        t_steps: usize,
+        h: usize,
+        w: usize,
+        cell_m: f64,
+        origin_xy: [f64; 2],
+        dt_s: f64,
+        t0_s: f64,
+    ) -> Self {
+        let data = vec![0.0; t_steps * SOGM_CLASSES * h * w];
+        Sogm { stamp, t_steps, h, w, cell_m, origin_xy, dt_s, t0_s, data }
+    }
+
+    /// Flat index of `(t, class, row, col)`.
+    pub fn index(&self, t: usize, class: SogmClass, row: usize, col: usize) -> usize {
+        ((t * SOGM_CLASSES + class as usize) * self.h + row) * self.w + col
+    }
+
+    /// One class channel of one time layer, `h * w` values row-major.
+    pub fn layer(&self, t: usize, class: SogmClass) -> &[f32] {
+        let n = self.h * self.w;
+        let start = (t * SOGM_CLASSES + class as usize) * n;
+        &self.data[start..start + n]
+    }
+
+    /// Mutable access to one class channel of one time layer.
+    pub fn layer_mut(&mut self, t: usize, class: SogmClass) -> &mut [f32] {
+        let n = self.h * self.w;
+        let start = (t * SOGM_CLASSES + class as usize) * n;
+        &mut self.data[start..start + n]
+    }
+
+    /// World (x, y) of the centre of cell `(row, col)`.
+    pub fn cell_center(&self, row: usize, col: usize) -> [f64; 2] {
+        [self.origin_xy[0] + (col as f64 + 0.5) * self.cell_m, self.origin_xy[1] + (row as f64 + 0.5) * self.cell_m]
+    }
+
+    /// Checks sizes, geometry and that every value is finite (the boundary check of
+    /// ARCHITECTURE.md §7).
+    pub fn validate(&self) -> Result<(), RiskError> {
+        if self.t_steps == 0 || self.h == 0 || self.w == 0 {
+            return Err(RiskError::EmptyGrid { t_steps: self.t_steps, h: self.h, w: self.w });
+        }
+        let expected = self.t_steps * SOGM_CLASSES * self.h * self.w;
+        if self.data.len() != expected {
+            return Err(RiskError::DataSize { expected, actual: self.data.len() });
+        }
+        check_geometry(self.cell_m, self.dt_s, self.origin_xy)?;
+        if !self.t0_s.is_finite() {
+            return Err(RiskError::Geometry { field: "t0_s", value: self.t0_s });
+        }
+        if let Some(index) = self.data.iter().position(|v| !v.is_finite()) {
+            let per_t = SOGM_CLASSES * self.h * self.w;
+            let t = index / per_t;
+            let class = (index % per_t) / (self.h * self.w);
+            return Err(RiskError::NonFinite { index, t, class, value: self.data[index] });
+        }
+        Ok(())
+    }
+}
+
+/// Shared geometry checks for SOGMs and risk maps.
+pub(crate) fn check_geometry(cell_m: f64, dt_s: f64, origin_xy: [f64; 2]) -> Result<(), RiskError> {
+    if !(cell_m.is_finite() && cell_m > 0.0) {
+        return Err(RiskError::Geometry { field: "cell_m", value: cell_m });
+    }
+    if !(dt_s.is_finite() && dt_s > 0.0) {
+        return Err(RiskError::Geometry { field: "dt_s", value: dt_s });
+    }
+    for (field, value) in [("origin_x", origin_xy[0]), ("origin_y", origin_xy[1])] {
+        if !value.is_finite() {
+            return Err(RiskError::Geometry { field, value });
+        }
+    }
+    Ok(())
+}
