@@ -2,6 +2,7 @@
 
 mod cmd;
 mod config;
+mod progress;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -22,6 +23,9 @@ enum Command {
     /// Inspect a dataset root (UTIn3D layout).
     #[command(subcommand)]
     Dataset(cmd::dataset::DatasetCommand),
+    /// Record and look at simulated sessions.
+    #[command(subcommand)]
+    Sim(cmd::sim::SimCommand),
     /// Show the resolved configuration.
     #[command(subcommand)]
     Config(cmd::config::ConfigCommand),
@@ -43,5 +47,6 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Dataset(c) => cmd::dataset::run(c),
         Command::Config(c) => cmd::config::run(c),
+        Command::Sim(c) => cmd::sim::run(c),
     }
 }

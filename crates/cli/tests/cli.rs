@@ -12,7 +12,7 @@ fn help_lists_commands() {
     let out = foresee().arg("--help").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    for cmd in ["demo", "dataset", "config"] {
+    for cmd in ["demo", "dataset", "config", "sim"] {
         assert!(text.contains(cmd), "--help should list '{cmd}':\n{text}");
     }
 }
@@ -41,4 +41,75 @@ fn config_show_prints_sections_and_rejects_unknown_fields() {
     assert!(err.contains("bad.toml") && err.contains("frame_rate"), "{err}");
     let out = foresee().args(["config", "show", "nosuch"]).output().unwrap();
     assert!(!out.status.success());
+}
+
+#[test]
+fn sim_record_stats_and_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("data");
+    let out = foresee()
+        .args([
+            "sim",
+            "record",
+            "--world",
+            "hall",
+            "--seed",
+            "4",
+            "--duration",
+            "0.5",
+            "--quiet",
+            "--name",
+            "2022-03-08_12-34-12",
+            "--out",
+        ])
+        .arg(&root)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("recorded 2022-03-08_12-34-12"));
+    let out = foresee().args(["dataset", "stats", "--json"]).arg(&root).output().unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["sessions"][0]["frames"], 5);
+    assert_eq!(v["sessions"][0]["labels"], "ground_truth");
+    assert_eq!(v["sessions"][0]["date"], "2022-03-08 12:34:12");
+    let png = dir.path().join("top.png");
+    let out = foresee()
+        .args(["sim", "render"])
+        .arg(&root)
+        .args(["2022-03-08_12-34-12", "--at", "0.2", "--out"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    let gif = dir.path().join("top.gif");
+    let out = foresee()
+        .args(["sim", "render"])
+        .arg(&root)
+        .args(["2022-03-08_12-34-12", "--until", "0.4", "--every", "1", "--quiet", "--out"])
+        .arg(&gif)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read(&gif).unwrap().starts_with(b"GIF89a"));
+    let out =
+        foresee().args(["sim", "render"]).arg(&root).args(["2022-03-08_12-34-12", "--at", "50"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no frame between"));
+}
+
+#[test]
+fn sim_record_rejects_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = foresee().args(["sim", "record", "--duration", "-3", "--out"]).arg(dir.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("duration"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = foresee().args(["sim", "record", "--world", "nowhere", "--out"]).arg(dir.path()).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no built-in world 'nowhere'"));
+    let bad = dir.path().join("w.toml");
+    std::fs::write(&bad, "name = 3\n").unwrap();
+    let out = foresee().args(["sim", "record", "--world"]).arg(&bad).arg("--out").arg(dir.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("w.toml"), "{}", String::from_utf8_lossy(&out.stderr));
 }

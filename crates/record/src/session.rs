@@ -266,8 +266,14 @@ pub fn record_session(
     let n_frames = (opts.duration_s / period + 1e-9).floor() as usize;
     let epoch = epoch_of_name(&name).unwrap_or(0);
     let base_from_sensor = opts.lidar.base_from_sensor();
-    let mut summary =
-        RecordSummary { session: name.clone(), frames: 0, points: 0, actors: sim.actor_states().len(), contacts: 0, recorded: true };
+    let mut summary = RecordSummary {
+        session: name.clone(),
+        frames: 0,
+        points: 0,
+        actors: sim.actor_states().len(),
+        contacts: 0,
+        recorded: true,
+    };
 
     let actors_path = session.sim_dir().join("actors.csv");
     let mut actors_out = std::io::BufWriter::new(std::fs::File::create(&actors_path).map_err(io(&actors_path))?);
@@ -329,11 +335,13 @@ pub fn record_session(
     summary.contacts = sim.contact_count();
 
     let traj = |poses: Vec<Iso3>| {
-        Trajectory::new(gt_stamps.clone(), poses).map_err(|e| RecordError::Option { field: "duration", reason: e.to_string() })
+        Trajectory::new(gt_stamps.clone(), poses)
+            .map_err(|e| RecordError::Option { field: "duration", reason: e.to_string() })
     };
     foresee_io::poses::write_poses(&session.gt_pose_path(), &traj(gt_poses)?)?;
     foresee_io::poses::write_poses(&session.loc_pose_path(), &traj(loc_poses)?)?;
-    let meta = toml::to_string_pretty(opts).map_err(|e| RecordError::Option { field: "options", reason: e.to_string() })?;
+    let meta =
+        toml::to_string_pretty(opts).map_err(|e| RecordError::Option { field: "options", reason: e.to_string() })?;
     let meta_path = session.sim_dir().join("session.toml");
     std::fs::write(&meta_path, meta).map_err(io(&meta_path))?;
 
@@ -384,7 +392,11 @@ fn actors_at(s: &[Snapshot], t: f64, out: &mut Vec<ActorState>) {
     out.extend(s[i].actors.iter().zip(&s[i + 1].actors).map(|(x, y)| ActorState::lerp(x, y, a)));
 }
 
-fn write_world(path: &std::path::Path, opts: &RecordOptions, w: &foresee_sim::WorldInstance) -> Result<(), RecordError> {
+fn write_world(
+    path: &std::path::Path,
+    opts: &RecordOptions,
+    w: &foresee_sim::WorldInstance,
+) -> Result<(), RecordError> {
     let rec = WorldRecord {
         name: opts.world_name.clone(),
         furniture_seed: opts.furniture_seed,
@@ -392,7 +404,8 @@ fn write_world(path: &std::path::Path, opts: &RecordOptions, w: &foresee_sim::Wo
         bounds_max: [w.bounds_max.x, w.bounds_max.y],
         solids: w.solids.iter().map(SolidRecord::from_solid).collect(),
     };
-    let text = serde_json::to_string(&rec).map_err(|e| RecordError::Option { field: "world", reason: e.to_string() })?;
+    let text =
+        serde_json::to_string(&rec).map_err(|e| RecordError::Option { field: "world", reason: e.to_string() })?;
     std::fs::write(path, text).map_err(io(path))
 }
 

@@ -71,16 +71,22 @@ impl SolidRecord {
         let category = s.category.as_u8();
         let owner = s.owner;
         match s.shape {
-            Shape::Box { center, half_extents, yaw_rad } => {
-                SolidRecord::Box { center: center.coords.into(), half_extents: half_extents.into(), yaw_rad, category, owner }
-            }
+            Shape::Box { center, half_extents, yaw_rad } => SolidRecord::Box {
+                center: center.coords.into(),
+                half_extents: half_extents.into(),
+                yaw_rad,
+                category,
+                owner,
+            },
             Shape::Cylinder { center_xy, radius, z_min, z_max } => {
                 SolidRecord::Cylinder { center_xy, radius, z_min, z_max, category, owner }
             }
             Shape::Capsule { a, b, radius } => {
                 SolidRecord::Capsule { a: a.coords.into(), b: b.coords.into(), radius, category, owner }
             }
-            Shape::Sphere { center, radius } => SolidRecord::Sphere { center: center.coords.into(), radius, category, owner },
+            Shape::Sphere { center, radius } => {
+                SolidRecord::Sphere { center: center.coords.into(), radius, category, owner }
+            }
         }
     }
 
@@ -145,15 +151,19 @@ pub enum WorldFileError {
 
 /// Reads `world.json`.
 pub fn read_world(path: &Path) -> Result<(WorldRecord, Vec<Solid>), WorldFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| WorldFileError::Io { path: path.to_path_buf(), source })?;
-    let rec: WorldRecord =
-        serde_json::from_str(&text).map_err(|e| WorldFileError::Invalid { path: path.to_path_buf(), reason: e.to_string() })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|source| WorldFileError::Io { path: path.to_path_buf(), source })?;
+    let rec: WorldRecord = serde_json::from_str(&text)
+        .map_err(|e| WorldFileError::Invalid { path: path.to_path_buf(), reason: e.to_string() })?;
     let solids = rec
         .solids
         .iter()
         .enumerate()
         .map(|(i, s)| {
-            s.to_solid().ok_or_else(|| WorldFileError::Invalid { path: path.to_path_buf(), reason: format!("solid {i}: unknown category") })
+            s.to_solid().ok_or_else(|| WorldFileError::Invalid {
+                path: path.to_path_buf(),
+                reason: format!("solid {i}: unknown category"),
+            })
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok((rec, solids))
