@@ -56,7 +56,12 @@ pub struct PointCloud {
 impl PointCloud {
     /// An empty cloud with room for `n` points (coordinates only).
     pub fn with_capacity(n: usize) -> Self {
-        PointCloud { x: Vec::with_capacity(n), y: Vec::with_capacity(n), z: Vec::with_capacity(n), ..Default::default() }
+        PointCloud {
+            x: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            z: Vec::with_capacity(n),
+            ..Default::default()
+        }
     }
 
     /// A cloud from positions only.
@@ -122,7 +127,9 @@ impl PointCloud {
         if let Some(v) = &self.score {
             check("scores", v.len())?;
         }
-        if let Some(index) = (0..n).find(|&i| !(self.x[i].is_finite() && self.y[i].is_finite() && self.z[i].is_finite())) {
+        if let Some(index) =
+            (0..n).find(|&i| !(self.x[i].is_finite() && self.y[i].is_finite() && self.z[i].is_finite()))
+        {
             return Err(CloudError::NonFinite { index });
         }
         Ok(())

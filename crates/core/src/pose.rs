@@ -131,7 +131,7 @@ impl Trajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{Vector3, Point3};
+    use nalgebra::{Point3, Vector3};
     use std::f64::consts::PI;
 
     fn pose(x: f64, y: f64, yaw: f64) -> Iso3 {

@@ -6,8 +6,7 @@ use std::fmt;
 use std::str::FromStr;
 
 /// A point in time, in integer nanoseconds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Default, serde::Serialize, serde::Deserialize)]
 pub struct Stamp(pub i64);
 
 /// Why a string is not a stamp.

@@ -49,7 +49,8 @@ pub fn to_toml_string<T: Serialize>(config: &T) -> Result<String, ConfigError> {
 /// Writes a configuration next to a run's outputs (atomically).
 pub fn save_toml<T: Serialize>(path: &Path, config: &T) -> Result<(), ConfigError> {
     let text = to_toml_string(config)?;
-    crate::atomic::write_bytes_atomic(path, text.as_bytes()).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })
+    crate::atomic::write_bytes_atomic(path, text.as_bytes())
+        .map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })
 }
 
 #[cfg(test)]

@@ -59,7 +59,12 @@ pub fn read_categories(reader: &mut PlyReader, path: &Path) -> Result<Vec<SimCat
 /// Writes `classif` labels (int32, binary little endian), atomically.
 pub fn write_labels(path: &Path, labels: &[Label]) -> Result<(), PlyError> {
     let v: Vec<i32> = labels.iter().map(|l| l.as_u8() as i32).collect();
-    ply::write_ply(path, PlyFormat::BinaryLittleEndian, &[], &[TableRef::new("vertex", v.len()).column("classif", &v[..])])
+    ply::write_ply(
+        path,
+        PlyFormat::BinaryLittleEndian,
+        &[],
+        &[TableRef::new("vertex", v.len()).column("classif", &v[..])],
+    )
 }
 
 /// Writes `cat` categories (int32, binary little endian), atomically.

@@ -4,8 +4,8 @@
 pub mod atomic;
 pub mod config;
 pub mod labels;
-pub mod poses;
 pub mod ply;
+pub mod poses;
 pub mod stats;
 pub mod store;
 pub mod tum;

@@ -118,7 +118,16 @@ mod tests {
     fn relative_times_are_shifted() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("loc_pose.ply");
-        let fields: Vec<Vec<f64>> = vec![vec![0.0, 1.0], vec![0.0; 2], vec![0.0; 2], vec![0.0; 2], vec![0.0; 2], vec![0.0; 2], vec![1.0; 2], vec![0.0, 0.5]];
+        let fields: Vec<Vec<f64>> = vec![
+            vec![0.0, 1.0],
+            vec![0.0; 2],
+            vec![0.0; 2],
+            vec![0.0; 2],
+            vec![0.0; 2],
+            vec![0.0; 2],
+            vec![1.0; 2],
+            vec![0.0, 0.5],
+        ];
         let mut table = TableRef::new("vertex", 2);
         for (name, c) in FIELDS.iter().zip(&fields) {
             table = table.column(name, &c[..]);
@@ -132,7 +141,16 @@ mod tests {
     fn bad_rows_named() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("loc_pose.ply");
-        let fields: Vec<Vec<f64>> = vec![vec![0.0, f64::NAN], vec![0.0; 2], vec![0.0; 2], vec![0.0; 2], vec![0.0; 2], vec![0.0; 2], vec![1.0; 2], vec![0.0, 0.5]];
+        let fields: Vec<Vec<f64>> = vec![
+            vec![0.0, f64::NAN],
+            vec![0.0; 2],
+            vec![0.0; 2],
+            vec![0.0; 2],
+            vec![0.0; 2],
+            vec![0.0; 2],
+            vec![1.0; 2],
+            vec![0.0, 0.5],
+        ];
         let mut table = TableRef::new("vertex", 2);
         for (name, c) in FIELDS.iter().zip(&fields) {
             table = table.column(name, &c[..]);

@@ -320,13 +320,19 @@ fn list_stamped(dir: &Path, suffix: &str) -> Result<Vec<FrameEntry>, StoreError>
         if name.contains(".tmp") {
             continue; // an interrupted atomic write
         }
-        let stamp: Stamp =
-            stem.parse().map_err(|e: foresee_core::StampError| StoreError::BadStamp { path: path.clone(), reason: e.to_string() })?;
+        let stamp: Stamp = stem.parse().map_err(|e: foresee_core::StampError| StoreError::BadStamp {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
         frames.push(FrameEntry { stamp, path });
     }
     frames.sort_by(|a, b| a.stamp.cmp(&b.stamp).then_with(|| a.path.cmp(&b.path)));
     if let Some(w) = frames.windows(2).find(|w| w[0].stamp == w[1].stamp) {
-        return Err(StoreError::DuplicateStamp { path: w[1].path.clone(), other: w[0].path.clone(), stamp: w[0].stamp });
+        return Err(StoreError::DuplicateStamp {
+            path: w[1].path.clone(),
+            other: w[0].path.clone(),
+            stamp: w[0].stamp,
+        });
     }
     Ok(frames)
 }

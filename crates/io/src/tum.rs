@@ -16,7 +16,8 @@ pub fn to_tum_string(traj: &Trajectory) -> String {
         let q = pose.rotation.coords; // (i, j, k, w)
         let secs = stamp.0.div_euclid(1_000_000_000);
         let ns = stamp.0.rem_euclid(1_000_000_000);
-        let _ = writeln!(s, "{secs}.{ns:09} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9}", t.x, t.y, t.z, q.x, q.y, q.z, q.w);
+        let _ =
+            writeln!(s, "{secs}.{ns:09} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9}", t.x, t.y, t.z, q.x, q.y, q.z, q.w);
     }
     s
 }
@@ -29,7 +30,10 @@ pub fn write_tum(path: &Path, traj: &Trajectory) -> Result<(), StoreError> {
 
 /// Parses TUM text; `path` names the source in errors.
 pub fn parse_tum(text: &str, path: &Path) -> Result<Trajectory, StoreError> {
-    let malformed = |line: usize, reason: String| StoreError::Malformed { path: path.to_path_buf(), reason: format!("line {line}: {reason}") };
+    let malformed = |line: usize, reason: String| StoreError::Malformed {
+        path: path.to_path_buf(),
+        reason: format!("line {line}: {reason}"),
+    };
     let mut stamps = Vec::new();
     let mut poses = Vec::new();
     for (i, line) in text.lines().enumerate() {
@@ -39,7 +43,10 @@ pub fn parse_tum(text: &str, path: &Path) -> Result<Trajectory, StoreError> {
         }
         let fields: Vec<&str> = line.split_whitespace().collect();
         if fields.len() != 8 {
-            return Err(malformed(i + 1, format!("expected 8 values (stamp tx ty tz qx qy qz qw), found {}", fields.len())));
+            return Err(malformed(
+                i + 1,
+                format!("expected 8 values (stamp tx ty tz qx qy qz qw), found {}", fields.len()),
+            ));
         }
         let stamp: Stamp = fields[0].parse().map_err(|e: foresee_core::StampError| malformed(i + 1, e.to_string()))?;
         let mut v = [0.0f64; 7];
@@ -56,7 +63,8 @@ pub fn parse_tum(text: &str, path: &Path) -> Result<Trajectory, StoreError> {
         stamps.push(stamp);
         poses.push(Iso3::from_parts(Translation3::new(v[0], v[1], v[2]), UnitQuaternion::from_quaternion(q)));
     }
-    Trajectory::new(stamps, poses).map_err(|e| StoreError::Malformed { path: path.to_path_buf(), reason: e.to_string() })
+    Trajectory::new(stamps, poses)
+        .map_err(|e| StoreError::Malformed { path: path.to_path_buf(), reason: e.to_string() })
 }
 
 /// Reads a TUM file.

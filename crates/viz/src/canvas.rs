@@ -216,7 +216,10 @@ mod tests {
     fn disk_area_matches() {
         let mut c = Canvas::new(view(), Rgb::WHITE);
         c.disk(5.0, 2.5, 1.0, Rgb::BLACK);
-        let black = (0..100).flat_map(|u| (0..50).map(move |v| (u, v))).filter(|&(u, v)| c.get(u, v) == Some(Rgb::BLACK)).count();
+        let black = (0..100)
+            .flat_map(|u| (0..50).map(move |v| (u, v)))
+            .filter(|&(u, v)| c.get(u, v) == Some(Rgb::BLACK))
+            .count();
         let expected = std::f64::consts::PI * 100.0;
         assert!((black as f64 - expected).abs() / expected < 0.05, "{black} vs {expected}");
     }
@@ -225,7 +228,10 @@ mod tests {
     fn polygon_fills_rectangle() {
         let mut c = Canvas::new(view(), Rgb::WHITE);
         c.rotated_rect(5.0, 2.5, 1.0, 0.5, 0.0, Rgb::BLACK);
-        let black = (0..100).flat_map(|u| (0..50).map(move |v| (u, v))).filter(|&(u, v)| c.get(u, v) == Some(Rgb::BLACK)).count();
+        let black = (0..100)
+            .flat_map(|u| (0..50).map(move |v| (u, v)))
+            .filter(|&(u, v)| c.get(u, v) == Some(Rgb::BLACK))
+            .count();
         assert_eq!(black, 20 * 10);
         assert_eq!(c.get(50, 25), Some(Rgb::BLACK));
         assert_eq!(c.get(30, 25), Some(Rgb::WHITE));

@@ -38,7 +38,9 @@ fn tmp_of(path: &Path) -> PathBuf {
 }
 
 fn finish(path: &Path, tmp: &Path, result: Result<(), VizError>) -> Result<(), VizError> {
-    match result.and_then(|()| std::fs::rename(tmp, path).map_err(|source| VizError::Io { path: path.to_path_buf(), source })) {
+    match result
+        .and_then(|()| std::fs::rename(tmp, path).map_err(|source| VizError::Io { path: path.to_path_buf(), source }))
+    {
         Ok(()) => Ok(()),
         Err(e) => {
             let _ = std::fs::remove_file(tmp);
@@ -80,7 +82,10 @@ pub fn save_gif(path: &Path, frames: &[Canvas], delay_cs: u16) -> Result<(), Viz
         return Err(VizError::Frames { path: path.to_path_buf(), reason: format!("{w}×{h} is too large for GIF") });
     }
     if let Some(i) = frames.iter().position(|f| f.width() != w || f.height() != h) {
-        return Err(VizError::Frames { path: path.to_path_buf(), reason: format!("frame {i} differs in size from frame 0") });
+        return Err(VizError::Frames {
+            path: path.to_path_buf(),
+            reason: format!("frame {i} differs in size from frame 0"),
+        });
     }
     create_parent(path)?;
     let tmp = tmp_of(path);

@@ -1,7 +1,7 @@
 //! Writing: header, then binary columns interleaved into rows block by block, or ASCII lines.
 
 use super::column::each_variant;
-use super::{ColumnRef, PlyError, PlyFormat, PropertyRef, ScalarType, TableRef, };
+use super::{ColumnRef, PlyError, PlyFormat, PropertyRef, ScalarType, TableRef};
 use crate::atomic::write_atomic;
 use std::io::{self, Write};
 use std::path::Path;
