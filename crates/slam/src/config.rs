@@ -57,20 +57,25 @@ impl PointMapConfig {
     pub fn validate(&self) -> Result<(), crate::SlamError> {
         let bad = |m: &str| Err(crate::SlamError::Config(m.to_string()));
         let p = &self.preprocess;
-        if !(p.frame_voxel_m > 0.0) || !(self.map.voxel_m > 0.0) || !(self.map.nn_cell_m > 0.0) {
+        if !positive(p.frame_voxel_m) || !positive(self.map.voxel_m) || !positive(self.map.nn_cell_m) {
             return bad("voxel sizes must be > 0");
         }
-        if !(p.h_scale > 0.0) || !(p.r_scale > 0.0) {
+        if !positive(p.h_scale) || !positive(p.r_scale) {
             return bad("h_scale and r_scale must be > 0");
         }
         if self.icp.n_samples < 6 || self.icp.avg_steps == 0 {
             return bad("icp.n_samples must be >= 6 and icp.avg_steps >= 1");
         }
-        if !(self.icp.max_pairing_dist_m > 0.0) || !(self.icp.max_planar_dist_m > 0.0) {
+        if !positive(self.icp.max_pairing_dist_m as f32) || !positive(self.icp.max_planar_dist_m as f32) {
             return bad("icp rejection distances must be > 0");
         }
         Ok(())
     }
+}
+
+/// `v > 0` and not NaN.
+fn positive(v: f32) -> bool {
+    v > 0.0
 }
 
 /// How normals are estimated.
@@ -298,7 +303,7 @@ pub struct LoopClosureConfig {
     pub min_elapsed_s: f64,
     /// Frames between two closure attempts. Default 10.
     pub cooldown_frames: usize,
-    /// The local map gathers earlier frames within this distance of the candidate, m. Default 6.
+    /// The local map gathers the frames within this path distance of the candidate, m. Default 6.
     pub local_map_radius_m: f64,
     /// At most this many frames go into the local map (spread evenly). Default 40.
     pub local_map_max_frames: usize,
@@ -312,6 +317,9 @@ pub struct LoopClosureConfig {
     pub loop_sigma: [f64; 2],
     /// Levenberg–Marquardt iterations. Default 50.
     pub max_optimizer_iterations: usize,
+    /// ICP iterations for loop registration (independent of `icp.max_iterations`, which may be
+    /// 0 to replay given poses). Default 100 (Table I).
+    pub icp_max_iterations: usize,
 }
 
 impl Default for LoopClosureConfig {
@@ -329,11 +337,13 @@ impl Default for LoopClosureConfig {
             odom_sigma: [0.02, 0.005],
             loop_sigma: [0.02, 0.002],
             max_optimizer_iterations: 50,
+            icp_max_iterations: 100,
         }
     }
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

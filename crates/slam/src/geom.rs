@@ -119,7 +119,7 @@ impl CovAccumulator {
         }
         let normal = eig.eigenvectors.column(i_min).into_owned();
         let nn = normal.norm();
-        if !(nn > 0.0) || !ev.iter().all(|v| v.is_finite()) {
+        if nn.is_nan() || nn <= 0.0 || !ev.iter().all(|v| v.is_finite()) {
             return None;
         }
         let l0 = ev[i_min].max(0.0);
@@ -182,6 +182,7 @@ pub fn rotation_u_to_v(u: &Vector3<f64>, v: &Vector3<f64>) -> UnitQuaternion<f64
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -128,10 +128,11 @@ pub fn register_loop<R: Rng + ?Sized>(
     icp: &mut Icp,
     rng: &mut R,
 ) -> Result<LoopEdge, LoopRejection> {
-    let centre = poses[older].translation.vector;
+    // frames around `older` along the path (not merely nearby in space: a nearby frame from a
+    // later, more drifted pass would blur the local map)
     let eligible: Vec<usize> = (0..newer)
         .filter(|&k| path[newer] - path[k] >= cfg.min_path_m)
-        .filter(|&k| (poses[k].translation.vector - centre).norm() <= cfg.local_map_radius_m)
+        .filter(|&k| (path[k] - path[older]).abs() <= cfg.local_map_radius_m)
         .collect();
     let stride = eligible.len().div_ceil(cfg.local_map_max_frames.max(1)).max(1);
     let local = build_map(frames, poses, eligible.iter().copied().step_by(stride), map_cfg);
@@ -144,7 +145,8 @@ pub fn register_loop<R: Rng + ?Sized>(
         world_from_start: poses[newer],
         initial_world_from_end: poses[newer],
     };
-    let res = icp.register(&input, &local, icp_cfg, rng);
+    let icp_cfg = IcpConfig { max_iterations: cfg.icp_max_iterations, ..icp_cfg.clone() };
+    let res = icp.register(&input, &local, &icp_cfg, rng);
     if res.status != IcpStatus::Converged {
         return Err(LoopRejection::NotConverged(res.status));
     }

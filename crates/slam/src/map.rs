@@ -112,8 +112,9 @@ impl VoxelGridIndex {
 
 /// The neighbour index of a [`Map`].
 pub enum NnIndex {
-    /// kiddo mutable k-d tree (incremental `add`).
-    KdTree(Box<kiddo::MutableKdTree<f32, 3>>),
+    /// kiddo immutable k-d tree, rebuilt after each update that adds points. (kiddo's mutable
+    /// tree rejects buckets of points sharing one coordinate, which exact planes produce.)
+    KdTree(Option<Box<kiddo::ImmutableKdTree<f32, 3>>>),
     /// Hash grid.
     VoxelGrid(VoxelGridIndex),
 }
@@ -121,7 +122,7 @@ pub enum NnIndex {
 impl std::fmt::Debug for NnIndex {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            NnIndex::KdTree(t) => write!(f, "NnIndex::KdTree({} points)", t.size()),
+            NnIndex::KdTree(t) => write!(f, "NnIndex::KdTree({} points)", t.as_ref().map_or(0, |t| t.size())),
             NnIndex::VoxelGrid(g) => write!(f, "NnIndex::VoxelGrid({} points)", g.next.len()),
         }
     }
@@ -130,19 +131,21 @@ impl std::fmt::Debug for NnIndex {
 impl NnIndex {
     fn new(cfg: &MapConfig) -> Self {
         match cfg.nn_index {
-            NnIndexKind::KdTree => NnIndex::KdTree(Box::default()),
+            NnIndexKind::KdTree => NnIndex::KdTree(None),
             NnIndexKind::VoxelGrid => NnIndex::VoxelGrid(VoxelGridIndex::new(cfg.nn_cell_m, cfg.nn_max_shells)),
         }
     }
 
     fn insert(&mut self, i: u32, p: [f32; 3]) {
-        match self {
-            NnIndex::KdTree(t) => {
-                // adding a finite point to a mutable tree cannot fail in practice; a failure
-                // would only make the point unreachable for matching
-                let _ = t.add(&p, i);
-            }
-            NnIndex::VoxelGrid(g) => g.insert(i, p),
+        if let NnIndex::VoxelGrid(g) = self {
+            g.insert(i, p);
+        }
+    }
+
+    /// Rebuilds the k-d tree over all points (no-op for the grid).
+    fn refresh(&mut self, points: &[[f32; 3]]) {
+        if let NnIndex::KdTree(t) = self {
+            *t = kiddo::ImmutableKdTree::new_from_slice(points).ok().map(Box::new);
         }
     }
 }
@@ -269,6 +272,9 @@ impl Map {
                 }
             }
         }
+        if self.points.len() > before {
+            self.index.refresh(&self.points);
+        }
         self.points.len() - before
     }
 
@@ -277,10 +283,7 @@ impl Map {
     pub fn nearest(&self, q: [f32; 3], max_d2: f32) -> Option<(u32, f32)> {
         match &self.index {
             NnIndex::KdTree(t) => {
-                if self.points.is_empty() {
-                    return None;
-                }
-                let r = t.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
+                let r = t.as_ref()?.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
                 (r.distance <= max_d2).then_some((r.item, r.distance))
             }
             NnIndex::VoxelGrid(g) => g.nearest(&self.points, q, max_d2),
@@ -307,6 +310,7 @@ impl Map {
         for (i, p) in self.points.iter().enumerate() {
             index.insert(i as u32, *p);
         }
+        index.refresh(&self.points);
         Map {
             config: cfg,
             inv_voxel: self.inv_voxel,
@@ -322,6 +326,7 @@ impl Map {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
@@ -349,6 +354,22 @@ mod tests {
                 let a = m.nearest(q, 4.0);
                 let b = m.nearest_brute_force(q, 4.0);
                 assert_eq!(a.map(|x| x.1), b.map(|x| x.1), "{kind:?} {q:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn nn_indices_exact_on_coplanar_points() {
+        // many points sharing z = 0 exactly (kiddo's mutable tree cannot split such buckets)
+        let pts: Vec<[f32; 3]> =
+            (0..40000).map(|i| [(i % 200) as f32 * 0.031, (i / 200) as f32 * 0.031, 0.0]).collect();
+        let n = vec![[0.0, 0.0, 1.0]; pts.len()];
+        let s = vec![0.5; pts.len()];
+        for kind in [NnIndexKind::KdTree, NnIndexKind::VoxelGrid] {
+            let mut m = Map::new(&MapConfig { nn_index: kind, ..MapConfig::default() });
+            m.update(&pts, &n, &s, 0);
+            for q in [[1.0, 2.0, 0.05], [6.1, 6.1, -0.3], [3.3, 0.2, 0.0]] {
+                assert_eq!(m.nearest(q, 4.0).map(|x| x.1), m.nearest_brute_force(q, 4.0).map(|x| x.1), "{kind:?}");
             }
         }
     }

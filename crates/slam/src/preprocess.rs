@@ -346,6 +346,7 @@ pub fn ground_ransac<R: Rng + ?Sized>(pts: &[[f32; 3]], g: &GroundConfig, rng: &
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use rand::SeedableRng;

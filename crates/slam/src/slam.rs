@@ -102,6 +102,9 @@ struct MotionState {
     /// H1 of the frame before the previous one (constant-velocity model).
     prev_end: Option<(Iso3, f64)>,
     last_odom: Option<Iso3>,
+    /// Pose at the previous frame's stamp and that stamp (s): odometry is given at stamps.
+    last_stamp_pose: Iso3,
+    last_stamp_s: f64,
 }
 
 /// PointMap: preprocessing + ICP + map. Holds the map(s), the motion state and scratch buffers.
@@ -194,6 +197,10 @@ impl PointMap {
     pub fn slam_poses(&self) -> &[Iso3] {
         &self.poses
     }
+    /// The stored frames (de-skewed, sensor frame at their stamps) of a SLAM session.
+    pub fn keyframes(&self) -> &[KeyFrame] {
+        &self.keyframes
+    }
     /// Accepted loop edges so far.
     pub fn loop_edges(&self) -> &[LoopEdge] {
         &self.loop_edges
@@ -267,7 +274,7 @@ impl PointMap {
                 let h = if new_map { self.first_frame_pose(&prep) } else { self.initial_pose };
                 (h, t_min - (t_max - t_min), h)
             }
-            Some(m) => (m.last_start, m.last_t_min, self.predict(m, odom, t_max)),
+            Some(m) => (m.last_start, m.last_t_min, self.predict(m, odom, stamp_s, t_max)),
         };
         let t0 = if t0 < t_max { t0 } else { t_max - 1e-3 };
         self.omegas.clear();
@@ -315,6 +322,8 @@ impl PointMap {
             last_t_min: t_min,
             prev_end: self.motion.map(|m| (m.last_end, m.last_t_max)),
             last_odom: odom,
+            last_stamp_pose: world_from_sensor,
+            last_stamp_s: stamp_s,
         });
         timings.icp_s = t_icp.elapsed().as_secs_f64();
 
@@ -373,10 +382,21 @@ impl PointMap {
     }
 
     /// Initial H1: latest odometry increment applied to the last pose, else constant velocity
-    /// (ref §1.8; the reference falls back to zero velocity).
-    fn predict(&self, m: &MotionState, odom: Option<Iso3>, t_max: f64) -> Iso3 {
+    /// (ref §1.8; the reference falls back to zero velocity). Odometry is sampled at the frame
+    /// stamps while H1 is the pose at the frame's last point time, so the odometry-predicted
+    /// stamp pose is extrapolated to `t_max` along the same increment.
+    fn predict(&self, m: &MotionState, odom: Option<Iso3>, stamp_s: f64, t_max: f64) -> Iso3 {
         if let (Some(prev), Some(cur)) = (m.last_odom, odom) {
-            return m.last_end * (prev.inverse() * cur);
+            let at_stamp = m.last_stamp_pose * (prev.inverse() * cur);
+            let dt = stamp_s - m.last_stamp_s;
+            if dt > 1e-6 {
+                let alpha = (1.0 + (t_max - stamp_s) / dt).clamp(1.0, 3.0);
+                let pred = interpolate_pose(&m.last_stamp_pose, &at_stamp, alpha);
+                if pose_is_finite(&pred) {
+                    return pred;
+                }
+            }
+            return at_stamp;
         }
         match m.prev_end {
             Some((p, tp)) if m.last_t_max > tp => {

@@ -95,6 +95,7 @@ pub fn increment_from_vector(x: &Vector6<f64>) -> Iso3 {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};

@@ -67,10 +67,11 @@ impl Scene {
         let inv = Vector3::new(1.0 / d.x, 1.0 / d.y, 1.0 / d.z);
         let mut best = self.room.slabs(o, &inv).map(|(_, t1)| t1).unwrap_or(f64::INFINITY);
         for b in &self.boxes {
-            if let Some((t0, _)) = b.slabs(o, &inv) {
-                if t0 > 1e-6 && t0 < best {
-                    best = t0;
-                }
+            if let Some((t0, _)) = b.slabs(o, &inv)
+                && t0 > 1e-6
+                && t0 < best
+            {
+                best = t0;
             }
         }
         (best.is_finite() && best <= max_range).then_some(best)
