@@ -74,7 +74,9 @@ fn main() {
     let brute_frames = (frames / 10).max(2);
     let brute1 =
         report("brute force, 1 thread", single.install(|| run(&config, &brute, &scene, brute_frames)), brute_frames);
-    println!("speed-up BVH / brute force (1 thread): {:.1}×", bvh1 / brute1);
+    let same = single.install(|| run(&config, &bvh, &scene, brute_frames));
+    let same = report("BVH, 1 thread, same frames", same, brute_frames);
+    println!("speed-up BVH / brute force (1 thread, same frames): {:.1}×", same / brute1);
     println!("speed-up {threads} threads / 1 thread (BVH): {:.2}×", bvhn / bvh1);
     println!("real-time factor of the lidar alone (1 thread, 10 Hz): {:.1}×", bvh1 / (32.0 * 1024.0 * 10.0));
 }

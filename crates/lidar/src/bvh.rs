@@ -3,10 +3,13 @@
 //!
 //! Why a BVH and not a uniform 2D grid: indoor scenes mix long walls (which span many
 //! grid cells and are hit by most rays) with small clustered furniture; the BVH adapts
-//! to both without a cell-size parameter, and its traversal cost grows with log n. On
-//! the bench scene (~1 200 static solids) it is about 50× faster than brute force (see
-//! the `lidar_bench` example). The hits are exactly those of [`BruteForce`](crate::BruteForce):
-//! the same intersection routines, the same tie rule, conservative node boxes.
+//! to both without a cell-size parameter, and its traversal cost grows with log n. (A
+//! grid was not implemented for comparison.) On the bench scene (1 090 static solids,
+//! `lidar_bench`) a whole scan is ~17–20× faster than with brute force; the binary
+//! tree is collapsed into 4-wide f32 nodes for traversal (module `wide`), which cut the
+//! instruction count per frame by ~30 % against the binary f64 traversal. The hits are
+//! exactly those of [`BruteForce`](crate::BruteForce): the same intersection routines,
+//! the same tie rule, conservative node boxes.
 
 pub(crate) mod wide;
 
