@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use std::io::Write as _;
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::time::Instant;
 
 /// What a session is for (paper §IV-A: map building needs an empty building first, then
 /// refinement sessions where the furniture has moved).
@@ -124,6 +125,28 @@ pub struct RecordSummary {
     pub contacts: u64,
     /// False when the session existed and was skipped.
     pub recorded: bool,
+    /// Wall time spent stepping the simulator (crowd, robot), s.
+    pub sim_wall_s: f64,
+    /// Wall time spent scanning, s.
+    pub scan_wall_s: f64,
+    /// Wall time spent writing files, s.
+    pub write_wall_s: f64,
+}
+
+impl RecordSummary {
+    fn empty() -> RecordSummary {
+        RecordSummary {
+            session: String::new(),
+            frames: 0,
+            points: 0,
+            actors: 0,
+            contacts: 0,
+            recorded: true,
+            sim_wall_s: 0.0,
+            scan_wall_s: 0.0,
+            write_wall_s: 0.0,
+        }
+    }
 }
 
 /// Why a recording failed.
@@ -240,7 +263,7 @@ pub fn record_session(
     let complete_marker = final_session.sim_dir().join("session.toml");
     if complete_marker.exists() {
         let frames = final_session.frames()?.len();
-        return Ok(RecordSummary { session: name, frames, points: 0, actors: 0, contacts: 0, recorded: false });
+        return Ok(RecordSummary { session: name, frames, recorded: false, ..RecordSummary::empty() });
     }
     let world = opts.world.as_ref().ok_or(RecordError::Option { field: "world", reason: "no world given".into() })?;
     let tmp_name = format!(".{name}.partial");
@@ -266,14 +289,8 @@ pub fn record_session(
     let n_frames = (opts.duration_s / period + 1e-9).floor() as usize;
     let epoch = epoch_of_name(&name).unwrap_or(0);
     let base_from_sensor = opts.lidar.base_from_sensor();
-    let mut summary = RecordSummary {
-        session: name.clone(),
-        frames: 0,
-        points: 0,
-        actors: sim.actor_states().len(),
-        contacts: 0,
-        recorded: true,
-    };
+    let mut summary =
+        RecordSummary { session: name.clone(), actors: sim.actor_states().len(), ..RecordSummary::empty() };
 
     let actors_path = session.sim_dir().join("actors.csv");
     let mut actors_out = std::io::BufWriter::new(std::fs::File::create(&actors_path).map_err(io(&actors_path))?);
@@ -290,17 +307,20 @@ pub fn record_session(
     for k in 0..n_frames {
         let t0 = opts.warmup_s + k as f64 * period;
         let t1 = t0 + period;
+        let clock = Instant::now();
         while sim.time_s() < t1 - 1e-9 {
             sim.step();
             snapshots.push(snapshot(&sim));
             odom.push((sim.time_s(), sim.odom_world_from_base()));
         }
+        summary.sim_wall_s += clock.elapsed().as_secs_f64();
         // Keep the last snapshot at or before t0 and everything after.
         let keep_from = snapshots.partition_point(|s| s.t_s <= t0 + 1e-9).saturating_sub(1);
         snapshots.drain(..keep_from);
         let keep_from = odom.partition_point(|s| s.0 <= t0 + 1e-9).saturating_sub(1);
         odom.drain(..keep_from);
 
+        let clock = Instant::now();
         let scene = HistoryScene { snapshots: &snapshots, base_from_sensor };
         scan_frame(
             &opts.lidar,
@@ -311,6 +331,8 @@ pub fn record_session(
             &mut scratch,
         )
         .map_err(|source| RecordError::Scan { frame: k, source })?;
+        summary.scan_wall_s += clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
 
         let stamp = Stamp(epoch * 1_000_000_000).offset(t0 - opts.warmup_s);
         let categories = cloud.category.take().unwrap_or_default();
@@ -325,6 +347,7 @@ pub fn record_session(
         rows.clear();
         actors::append_rows(&mut rows, stamp, &interp);
         actors_out.write_all(rows.as_bytes()).map_err(io(&actors_path))?;
+        summary.write_wall_s += clock.elapsed().as_secs_f64();
 
         summary.frames += 1;
         summary.points += cloud.len() as u64;
