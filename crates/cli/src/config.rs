@@ -11,6 +11,10 @@ use std::path::Path;
 pub struct Config {
     /// Dataset layout options.
     pub dataset: DatasetConfig,
+    /// Simulator: crowd, robot, odometry, tour, flow fields (`foresee-sim`).
+    pub sim: foresee_sim::SimConfig,
+    /// Lidar model (`foresee-lidar`); preset `sim32`, the paper's simulated sensor.
+    pub lidar: foresee_lidar::LidarConfig,
 }
 
 /// Dataset options.

@@ -34,7 +34,8 @@ pub enum KindArg {
 /// Arguments of `sim record`.
 #[derive(Debug, Args)]
 pub struct RecordArgs {
-    /// Built-in world (`atrium`, `hall`) or a world TOML file.
+    /// Built-in world (`atrium`, `hall`), `random:<seed>` for a generated variant, or a
+    /// world TOML file.
     #[arg(long, default_value = "atrium")]
     pub world: String,
     /// Seed of the crowd, odometry and lidar noise.
@@ -55,9 +56,14 @@ pub struct RecordArgs {
     /// Session name (default: a date derived from the seed, `YYYY-MM-DD_HH-MM-SS`).
     #[arg(long)]
     pub name: Option<String>,
-    /// Lidar preset: sim32 (the paper's simulator), hdl32e, vlp32c.
-    #[arg(long, default_value = "sim32")]
-    pub lidar: String,
+    /// Lidar preset: sim32 (the paper's simulator), hdl32e, vlp32c (default: the
+    /// configuration's `[lidar]` section, sim32 unless overridden).
+    #[arg(long)]
+    pub lidar: Option<String>,
+    /// A TOML configuration overriding the defaults (sections `[sim]`, `[lidar]`; see
+    /// `foresee config show`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// Dataset root to write into (created if needed).
     #[arg(long)]
     pub out: PathBuf,
@@ -109,6 +115,11 @@ pub fn load_world(spec: &str) -> Result<(String, World)> {
     if foresee_sim::world::BUILTIN_WORLDS.contains(&spec) {
         return Ok((spec.to_string(), builtin_world(spec)?));
     }
+    if let Some(seed) = spec.strip_prefix("random:") {
+        let seed: u64 = seed.parse().with_context(|| format!("'{spec}': the seed after 'random:' must be an integer"))?;
+        let world = foresee_sim::generate_world(seed, &foresee_sim::world::GeneratorParams::default())?;
+        return Ok((format!("random-{seed}"), world));
+    }
     let path = PathBuf::from(spec);
     if !path.exists() {
         bail!("no built-in world '{spec}' (known: {}) and no such file", foresee_sim::world::BUILTIN_WORLDS.join(", "));
@@ -134,11 +145,16 @@ fn record(a: RecordArgs) -> Result<()> {
         KindArg::Refine => SessionKind::Refinement,
         KindArg::Crowd => SessionKind::Crowd,
     };
+    let config = crate::config::Config::resolve(a.config.as_deref())?;
     let mut opts = RecordOptions::new(&world_name, world, kind, a.seed, a.duration);
     opts.furniture_seed = a.furniture_seed.unwrap_or(a.seed);
     opts.density_per_m2 = a.density;
     opts.name = a.name;
-    opts.lidar = lidar_preset(&a.lidar)?;
+    opts.sim = config.sim;
+    opts.lidar = match &a.lidar {
+        Some(name) => lidar_preset(name)?,
+        None => config.lidar,
+    };
     let dataset = Dataset::create(&a.out)?;
     let bar = progress::bar(a.quiet || a.json, 0, &format!("recording {}", opts.session_name()), "frames");
     let start = std::time::Instant::now();
