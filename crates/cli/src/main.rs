@@ -26,6 +26,10 @@ enum Command {
     /// Record and look at simulated sessions.
     #[command(subcommand)]
     Sim(cmd::sim::SimCommand),
+    /// Localize, map or run SLAM (PointMap) on a session.
+    Slam(cmd::slam::SlamArgs),
+    /// Register two point clouds of the same place (point-to-plane ICP).
+    Register(cmd::slam::RegisterArgs),
     /// Show the resolved configuration.
     #[command(subcommand)]
     Config(cmd::config::ConfigCommand),
@@ -48,5 +52,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Dataset(c) => cmd::dataset::run(c),
         Command::Config(c) => cmd::config::run(c),
         Command::Sim(c) => cmd::sim::run(c),
+        Command::Slam(a) => cmd::slam::slam(a),
+        Command::Register(a) => cmd::slam::register(a),
     }
 }
