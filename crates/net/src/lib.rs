@@ -1,0 +1,42 @@
+//! `foresee-net`: the SOGM network of Thomas, Zhang & Barfoot, "The Foreseeable Future"
+//! (T-RO 2022, §IV-C/D) in burn 0.22.
+//!
+//! * [`NetConfig`] with the `paper`, `cpu` and `tiny` presets → [`NetConfig::init`] →
+//!   [`SogmNet`] → [`SogmNet::forward`] on an [`InputPyramid`] → [`SogmOutput`] logits.
+//! * [`InputPyramid::build`] makes the network input of a batch of sensor-centred clouds
+//!   (grid subsampling with barycentres, kiddo radius neighbours, the 2D pooling rows).
+//! * [`loss`]: the 3D cross-entropy, the init/merged BCE and the masked propagation loss.
+//! * [`optim`]: the reference SGD and learning-rate schedule; [`checkpoint`]: `.bpk` weights
+//!   plus a JSON config file.
+//! * [`info`]: the per-layer parameter table.
+//!
+//! "ref §x" in the docs means `reference/network-annotation-sim.md` section x.
+
+pub mod backbone;
+pub mod checkpoint;
+pub mod config;
+pub mod error;
+pub mod grid2d;
+pub mod info;
+pub mod kernel_points;
+pub mod kpconv;
+pub mod loss;
+pub mod model;
+pub mod optim;
+pub mod projection;
+pub mod pyramid;
+pub mod subsample;
+pub mod synthetic;
+pub mod unet;
+
+pub use checkpoint::{load_checkpoint, save_checkpoint};
+pub use config::{BackboneConfig, GridConfig, NetConfig, PRESETS, PropagationConfig, UnetConfig};
+pub use error::{NetError, Result};
+pub use grid2d::Grid2d;
+
+pub use info::{LayerRow, LayerTable, info, info_for};
+pub use loss::{LossConfig, LossParts, SogmTargets};
+pub use model::{SogmNet, SogmOutput};
+pub use optim::OptimConfig;
+pub use pyramid::{InputPyramid, PyramidLevel};
+pub use subsample::{Cloud, grid_subsample};

@@ -1,0 +1,94 @@
+//! The SOGM network (paper §IV-C, Fig. 4; ref §3): 3D KP-FCNN → projection to the 2D grid →
+//! U-Net → init/merged heads and 40 sequential propagation blocks with one head each.
+
+use burn::nn::conv::Conv2d;
+use burn::prelude::*;
+
+use crate::backbone::Backbone;
+use crate::config::NetConfig;
+use crate::error::Result;
+use crate::projection::{SlotPools, project_to_grid};
+use crate::pyramid::InputPyramid;
+use crate::unet::{PropagationBlock, Unet, head};
+
+/// The network. Build it with [`NetConfig::init`].
+#[derive(Module, Debug)]
+pub struct SogmNet {
+    /// 3D backbone and point heads.
+    pub backbone: Backbone,
+    /// 2D U-Net on the projected features.
+    pub unet: Unet,
+    /// `init_softmax_2D`: the current occupancy (t = 0).
+    pub init_head: Conv2d,
+    /// `merge_softmax_2D`: the merged occupancy (dynamic channel = max over the horizon).
+    pub merge_head: Conv2d,
+    /// The propagation blocks, applied sequentially (not shared).
+    pub propagation: Vec<PropagationBlock>,
+    /// `head_softmax_2D[k]`: the SOGM at t = (k+1)·dt.
+    pub future_heads: Vec<Conv2d>,
+    /// The config the network was built from (checked against inputs and checkpoints).
+    #[module(skip)]
+    pub config: NetConfig,
+}
+
+/// The outputs of [`SogmNet::forward`], all logits (sigmoid/softmax applied at use).
+#[derive(Clone, Debug)]
+pub struct SogmOutput {
+    /// 3D class logits `[N0, 4]` (after the original's LeakyReLU, ref §11.4).
+    pub logits_3d: Tensor<2>,
+    /// Current occupancy `[B, 3, H, W]`, channels [permanent, movable, dynamic].
+    pub sogm_init: Tensor<4>,
+    /// Merged occupancy `[B, 3, H, W]`.
+    pub sogm_merged: Tensor<4>,
+    /// The SOGM `[B, T=40, 3, H, W]`, step k at t = (k+1)·0.1 s.
+    pub sogm_future: Tensor<5>,
+}
+
+impl NetConfig {
+    /// Validates the config and builds the network on `device` (deterministic: the seed drives
+    /// kernel points and KPConv weights on the host, and seeds `device` for the other weights).
+    pub fn init(&self, device: &Device) -> Result<SogmNet> {
+        self.validate()?;
+        device.seed(self.seed);
+        let f = self.backbone.first_features_dim;
+        let c0 = self.unet.channels[0];
+        let classes = self.propagation.num_classes;
+        let p = &self.propagation;
+        Ok(SogmNet {
+            backbone: Backbone::new(self, device),
+            unet: Unet::new(f, self, device),
+            init_head: head(c0, classes, device),
+            merge_head: head(c0, classes, device),
+            propagation: (0..p.steps).map(|_| PropagationBlock::new(c0, p.resnets_per_step, self, device)).collect(),
+            future_heads: (0..p.steps).map(|_| head(c0, classes, device)).collect(),
+            config: self.clone(),
+        })
+    }
+}
+
+impl SogmNet {
+    /// The device the weights live on.
+    pub fn device(&self) -> Device {
+        self.init_head.weight.val().device()
+    }
+
+    /// Runs the network on one batch. The pyramid is validated first; a training step needs
+    /// the model on an autodiff device (`Device::flex().autodiff()`), inference `model.valid()`.
+    pub fn forward(&self, inputs: &InputPyramid) -> Result<SogmOutput> {
+        inputs.validate(&self.config)?;
+        let device = self.device();
+        let n0 = inputs.num_points();
+        let x = Tensor::from_data(TensorData::new(inputs.features.clone(), [n0, inputs.in_features]), &device);
+        let (features, logits_3d) = self.backbone.forward(inputs, x);
+        let grid = project_to_grid(features, &SlotPools::new(inputs), inputs.batch, inputs.grid_size);
+        let mut x = self.unet.forward(grid);
+        let sogm_init = self.init_head.forward(x.clone());
+        let sogm_merged = self.merge_head.forward(x.clone());
+        let mut future = Vec::with_capacity(self.propagation.len());
+        for (block, head) in self.propagation.iter().zip(&self.future_heads) {
+            x = block.forward(x);
+            future.push(head.forward(x.clone()));
+        }
+        Ok(SogmOutput { logits_3d, sogm_init, sogm_merged, sogm_future: Tensor::stack(future, 1) })
+    }
+}

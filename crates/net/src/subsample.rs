@@ -1,0 +1,106 @@
+//! Grid subsampling with barycentres (ref §3.2 "the pooled points are barycenters", §3.5.5).
+
+use std::collections::HashMap;
+
+/// A point cloud with per-point features (row-major, `features.len() = points.len() · dim`)
+/// and optional per-point labels, in the sensor-centred frame (the sensor at the origin).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Cloud {
+    /// Positions, metres, sensor-centred.
+    pub points: Vec<[f32; 3]>,
+    /// Row-major features, `dim` per point.
+    pub features: Vec<f32>,
+    /// Feature channels per point.
+    pub dim: usize,
+    /// Per-point labels (0 = uncertain … 4 = shortT), or empty.
+    pub labels: Vec<u8>,
+}
+
+/// Subsamples `cloud` on a grid of `dl_m` cells: one output point per occupied cell at the
+/// barycentre of its points, the mean of their features and the majority label (ties → the
+/// smaller label). Output order is the order in which cells are first met, so the result is
+/// deterministic for a given input order.
+pub fn grid_subsample(cloud: &Cloud, dl_m: f32) -> Cloud {
+    let dim = cloud.dim;
+    let with_labels = !cloud.labels.is_empty();
+    let mut cell_of: HashMap<[i32; 3], usize> = HashMap::with_capacity(cloud.points.len() / 2);
+    let mut sums: Vec<[f64; 3]> = Vec::new();
+    let mut counts: Vec<u32> = Vec::new();
+    let mut feats: Vec<f64> = Vec::new();
+    let mut votes: Vec<[u32; 256]> = Vec::new();
+    for (i, p) in cloud.points.iter().enumerate() {
+        let key = [(p[0] / dl_m).floor() as i32, (p[1] / dl_m).floor() as i32, (p[2] / dl_m).floor() as i32];
+        let c = *cell_of.entry(key).or_insert_with(|| {
+            sums.push([0.0; 3]);
+            counts.push(0);
+            feats.extend(std::iter::repeat_n(0.0, dim));
+            if with_labels {
+                votes.push([0; 256]);
+            }
+            counts.len() - 1
+        });
+        for k in 0..3 {
+            sums[c][k] += f64::from(p[k]);
+        }
+        counts[c] += 1;
+        for (acc, f) in feats[c * dim..(c + 1) * dim].iter_mut().zip(&cloud.features[i * dim..(i + 1) * dim]) {
+            *acc += f64::from(*f);
+        }
+        if with_labels {
+            votes[c][cloud.labels[i] as usize] += 1;
+        }
+    }
+    let points = sums
+        .iter()
+        .zip(&counts)
+        .map(|(s, &n)| {
+            let n = f64::from(n);
+            [(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32]
+        })
+        .collect();
+    let features =
+        feats.chunks(dim.max(1)).zip(&counts).flat_map(|(f, &n)| f.iter().map(move |v| (v / f64::from(n)) as f32));
+    let features = if dim == 0 { Vec::new() } else { features.collect() };
+    let labels = votes
+        .iter()
+        .map(|v| {
+            let mut best = 0;
+            for (l, &n) in v.iter().enumerate() {
+                if n > v[best] {
+                    best = l;
+                }
+            }
+            best as u8
+        })
+        .collect();
+    Cloud { points, features, dim, labels }
+}
+
+/// Grid subsampling of positions only (the pyramid levels > 0).
+pub(crate) fn subsample_points(points: &[[f32; 3]], dl_m: f32) -> Vec<[f32; 3]> {
+    grid_subsample(&Cloud { points: points.to_vec(), features: Vec::new(), dim: 0, labels: Vec::new() }, dl_m).points
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn barycentres_mean_features_majority_labels() {
+        let cloud = Cloud {
+            points: vec![[0.01, 0.01, 0.0], [0.05, 0.03, 0.02], [0.11, 0.0, 0.0], [0.5, 0.5, 0.5], [0.02, 0.02, 0.02]],
+            features: vec![1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0],
+            dim: 2,
+            labels: vec![2, 3, 2, 4, 3],
+        };
+        let s = grid_subsample(&cloud, 0.12);
+        assert_eq!(s.points.len(), 2);
+        let b = [(0.01 + 0.05 + 0.11 + 0.02) / 4.0, (0.01 + 0.03 + 0.0 + 0.02) / 4.0, (0.0 + 0.02 + 0.0 + 0.02) / 4.0];
+        for (got, want) in s.points[0].iter().zip(b) {
+            assert!((got - want).abs() < 1e-6);
+        }
+        assert_eq!(s.features[..2], [0.5, 0.5]);
+        assert_eq!(s.labels, vec![2, 4]); // 2 vs 3 tie → 2
+        assert_eq!(s.points[1], [0.5, 0.5, 0.5]);
+    }
+}
