@@ -18,8 +18,9 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Run the whole pipeline on the built-in simulated world (not built yet).
-    Demo,
+    /// Run the whole pipeline on the built-in simulated world (resumable; `--quick` for a
+    /// few minutes).
+    Demo(cmd::demo::DemoArgs),
     /// Inspect a dataset root (UTIn3D layout).
     #[command(subcommand)]
     Dataset(cmd::dataset::DatasetCommand),
@@ -45,10 +46,7 @@ fn main() {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Demo => {
-            eprintln!("foresee demo: not built yet (see issue 8). Available now: foresee --help");
-            std::process::exit(2);
-        }
+        Command::Demo(a) => cmd::demo::run(a),
         Command::Dataset(c) => cmd::dataset::run(c),
         Command::Config(c) => cmd::config::run(c),
         Command::Sim(c) => cmd::sim::run(c),

@@ -113,3 +113,18 @@ fn sim_record_rejects_bad_input() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("w.toml"), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn demo_quick_runs_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = || foresee().args(["demo", "--quick", "--quiet", "--out"]).arg(dir.path()).output().unwrap();
+    let first = run();
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    let text = String::from_utf8_lossy(&first.stdout).into_owned();
+    assert!(text.contains("(recorded)"), "{text}");
+    assert!(dir.path().join("report/dataset.txt").exists());
+    let second = run();
+    assert!(second.status.success());
+    let text = String::from_utf8_lossy(&second.stdout).into_owned();
+    assert!(text.contains("exists, skipped") && !text.contains("(recorded)"), "a second run resumes:\n{text}");
+}

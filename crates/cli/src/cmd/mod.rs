@@ -2,5 +2,6 @@
 
 pub mod config;
 pub mod dataset;
+pub mod demo;
 pub mod sim;
 pub mod slam;

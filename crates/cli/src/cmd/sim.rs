@@ -116,7 +116,8 @@ pub fn load_world(spec: &str) -> Result<(String, World)> {
         return Ok((spec.to_string(), builtin_world(spec)?));
     }
     if let Some(seed) = spec.strip_prefix("random:") {
-        let seed: u64 = seed.parse().with_context(|| format!("'{spec}': the seed after 'random:' must be an integer"))?;
+        let seed: u64 =
+            seed.parse().with_context(|| format!("'{spec}': the seed after 'random:' must be an integer"))?;
         let world = foresee_sim::generate_world(seed, &foresee_sim::world::GeneratorParams::default())?;
         return Ok((format!("random-{seed}"), world));
     }
