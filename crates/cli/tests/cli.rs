@@ -73,6 +73,18 @@ fn sim_record_stats_and_render() {
     assert_eq!(v["sessions"][0]["frames"], 5);
     assert_eq!(v["sessions"][0]["labels"], "ground_truth");
     assert_eq!(v["sessions"][0]["date"], "2022-03-08 12:34:12");
+    let tum = dir.path().join("gt.txt");
+    let out = foresee()
+        .args(["dataset", "tum"])
+        .arg(&root)
+        .args(["2022-03-08_12-34-12", "--gt", "--out"])
+        .arg(&tum)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&tum).unwrap();
+    assert_eq!(text.lines().filter(|l| !l.starts_with('#')).count(), 5);
+    assert!(text.lines().nth(1).unwrap().starts_with("1646742852.000000000 "), "{text}");
     let png = dir.path().join("top.png");
     let out = foresee()
         .args(["sim", "render"])

@@ -13,6 +13,24 @@ pub enum DatasetCommand {
     /// Per-session table: date, train/val, duration, frames, millions of points, DynF, DynP
     /// (the columns of the paper's Tables II–III), with totals.
     Stats(StatsArgs),
+    /// Export a session's trajectory (`loc_pose.ply`, or `gt_pose.ply` with `--gt`) in the
+    /// TUM format (`stamp tx ty tz qx qy qz qw`) for standard trajectory tools (evo, …).
+    Tum(TumArgs),
+}
+
+/// Arguments of `dataset tum`.
+#[derive(Debug, Args)]
+pub struct TumArgs {
+    /// Dataset root.
+    pub root: PathBuf,
+    /// Session name.
+    pub session: String,
+    /// Export the simulator's true poses (`gt_pose.ply`) instead of `loc_pose.ply`.
+    #[arg(long)]
+    pub gt: bool,
+    /// Output file (default: next to the pose file, `.tum.txt`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `dataset stats`.
@@ -29,7 +47,20 @@ pub struct StatsArgs {
 pub fn run(cmd: DatasetCommand) -> Result<()> {
     match cmd {
         DatasetCommand::Stats(args) => stats(args),
+        DatasetCommand::Tum(args) => tum(args),
     }
+}
+
+fn tum(args: TumArgs) -> Result<()> {
+    let dataset = Dataset::open(&args.root)?;
+    let session = dataset.session(&args.session)?;
+    let src = if args.gt { session.gt_pose_path() } else { session.loc_pose_path() };
+    let first = session.frames()?.first().map(|f| f.stamp);
+    let traj = foresee_io::poses::read_poses(&src, first)?;
+    let out = args.out.unwrap_or_else(|| src.with_extension("tum.txt"));
+    foresee_io::tum::write_tum(&out, &traj)?;
+    println!("{} poses → {}", traj.len(), out.display());
+    Ok(())
 }
 
 fn stats(args: StatsArgs) -> Result<()> {
