@@ -114,25 +114,23 @@ mod tests {
         }
     }
 
+    /// Writes a two-row pose file whose `pos_x` column is `x` and `time` column `t`.
+    fn write_two_rows(p: &Path, format: PlyFormat, x: [f64; 2], t: [f64; 2]) {
+        let zeros = [0.0; 2];
+        let ones = [1.0; 2];
+        let columns: [&[f64]; 8] = [&x, &zeros, &zeros, &zeros, &zeros, &zeros, &ones, &t];
+        let mut table = TableRef::new("vertex", 2);
+        for (name, c) in FIELDS.iter().zip(columns) {
+            table = table.column(name, c);
+        }
+        ply::write_ply(p, format, &[], &[table]).unwrap();
+    }
+
     #[test]
     fn relative_times_are_shifted() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("loc_pose.ply");
-        let fields: Vec<Vec<f64>> = vec![
-            vec![0.0, 1.0],
-            vec![0.0; 2],
-            vec![0.0; 2],
-            vec![0.0; 2],
-            vec![0.0; 2],
-            vec![0.0; 2],
-            vec![1.0; 2],
-            vec![0.0, 0.5],
-        ];
-        let mut table = TableRef::new("vertex", 2);
-        for (name, c) in FIELDS.iter().zip(&fields) {
-            table = table.column(name, &c[..]);
-        }
-        ply::write_ply(&p, PlyFormat::Ascii, &[], &[table]).unwrap();
+        write_two_rows(&p, PlyFormat::Ascii, [0.0, 1.0], [0.0, 0.5]);
         let t = read_poses(&p, Some(Stamp(10_000_000_000))).unwrap();
         assert_eq!(t.stamps(), &[Stamp(10_000_000_000), Stamp(10_500_000_000)]);
     }
@@ -141,21 +139,7 @@ mod tests {
     fn bad_rows_named() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("loc_pose.ply");
-        let fields: Vec<Vec<f64>> = vec![
-            vec![0.0, f64::NAN],
-            vec![0.0; 2],
-            vec![0.0; 2],
-            vec![0.0; 2],
-            vec![0.0; 2],
-            vec![0.0; 2],
-            vec![1.0; 2],
-            vec![0.0, 0.5],
-        ];
-        let mut table = TableRef::new("vertex", 2);
-        for (name, c) in FIELDS.iter().zip(&fields) {
-            table = table.column(name, &c[..]);
-        }
-        ply::write_ply(&p, PlyFormat::BinaryLittleEndian, &[], &[table]).unwrap();
+        write_two_rows(&p, PlyFormat::BinaryLittleEndian, [0.0, f64::NAN], [0.0, 0.5]);
         let err = read_poses(&p, None).unwrap_err();
         assert!(err.to_string().contains("row 1: 'pos_x' is not finite"), "{err}");
         std::fs::write(&p, b"ply\nformat ascii 1.0\nelement vertex 1\nproperty double pos_x\nend_header\n1\n").unwrap();
