@@ -2,12 +2,16 @@
 //! 4 chairs each, 70 walking pedestrians, the sensor driving at 1 m/s):
 //! `cargo run --release -p foresee-lidar --example lidar_bench [frames]`.
 //!
-//! Reports rays/s and frames/s of the BVH caster on 1 thread and on all threads, and of
-//! the brute-force caster (fewer frames) in the same run, with the speed-up ratios.
+//! Reports rays/s and frames/s of the BVH caster (column-wise 2.5D casting of the level
+//! sensor's columns) on 1 thread and on all threads, of the same BVH traversed in 3D ray
+//! by ray (`RayByRay`, the previous caster), and of the brute-force caster (fewer
+//! frames), all in the same run, with the speed-up ratios.
 
 use foresee_core::PointCloud;
 use foresee_lidar::synthetic::{Atrium, atrium_statics};
-use foresee_lidar::{BruteForce, Bvh, FrameRequest, LidarConfig, RayCaster, ScanScratch, noise_key, scan_frame};
+use foresee_lidar::{
+    BruteForce, Bvh, FrameRequest, LidarConfig, RayByRay, RayCaster, ScanScratch, noise_key, scan_frame,
+};
 use std::time::Instant;
 
 /// Scans `frames` consecutive frames; returns (seconds, rays, returns).
@@ -69,6 +73,8 @@ fn main() {
     };
     run(&config, &bvh, &scene, 3); // warm-up
     let bvh1 = report("BVH, 1 thread", single.install(|| run(&config, &bvh, &scene, frames)), frames);
+    let bvh3d =
+        report("BVH 3D ray by ray, 1 thread", single.install(|| run(&config, &RayByRay(&bvh), &scene, frames)), frames);
     let name = format!("BVH, {threads} threads");
     let bvhn = report(&name, run(&config, &bvh, &scene, frames), frames);
     let brute_frames = (frames / 10).max(2);
@@ -76,6 +82,7 @@ fn main() {
         report("brute force, 1 thread", single.install(|| run(&config, &brute, &scene, brute_frames)), brute_frames);
     let same = single.install(|| run(&config, &bvh, &scene, brute_frames));
     let same = report("BVH, 1 thread, same frames", same, brute_frames);
+    println!("speed-up column-wise / 3D BVH (1 thread): {:.2}×", bvh1 / bvh3d);
     println!("speed-up BVH / brute force (1 thread, same frames): {:.1}×", same / brute1);
     println!("speed-up {threads} threads / 1 thread (BVH): {:.2}×", bvhn / bvh1);
     println!("real-time factor of the lidar alone (1 thread, 10 Hz): {:.1}×", bvh1 / (32.0 * 1024.0 * 10.0));

@@ -11,8 +11,10 @@
 //! exactly those of [`BruteForce`](crate::BruteForce): the same intersection routines,
 //! the same tie rule, conservative node boxes.
 
+mod column;
 pub(crate) mod wide;
 
+use crate::fan::{Fan, FanScratch, cast_each};
 use crate::geom::{Aabb, Solid};
 use crate::raycast::{Hit, HitTarget, PreparedShape, Ray, RayCaster, better};
 use wide::{EMPTY, LEAF_BIT, Node4, WideRay};
@@ -53,6 +55,8 @@ pub struct Bvh {
     leaf_ids: Vec<u32>,
     /// Solids in the caller's order.
     solids: Vec<Solid>,
+    /// The 2.5D index of the solids' prisms, for planar fans.
+    columns: column::ColumnIndex,
 }
 
 struct BuildItem {
@@ -64,24 +68,12 @@ struct BuildItem {
 impl Bvh {
     /// Builds the hierarchy over `solids` (deterministic: no randomness, stable partitions).
     pub fn new(solids: Vec<Solid>) -> Bvh {
-        let mut items: Vec<BuildItem> = solids
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let bounds = s.shape.aabb();
-                BuildItem { bounds, centroid: bounds.center(), id: i as u32 }
-            })
-            .collect();
-        let mut nodes = Vec::with_capacity(2 * solids.len().max(1));
-        if !items.is_empty() {
-            nodes.push(Node { bounds: Aabb::EMPTY, first: 0, count: 0 });
-            build(&mut nodes, &mut items, 0, 0, 0);
-        }
-        let leaf_ids: Vec<u32> = items.iter().map(|it| it.id).collect();
+        let (nodes, leaf_ids) = build_tree(solids.iter().map(|s| s.shape.aabb()));
         let leaf_shapes = leaf_ids.iter().map(|&i| PreparedShape::new(&solids[i as usize].shape)).collect();
         let (mut wide, mut leaves) = (Vec::new(), Vec::new());
         wide::collapse(&nodes, &mut wide, &mut leaves);
-        Bvh { nodes, wide, leaves, leaf_shapes, leaf_ids, solids }
+        let columns = column::ColumnIndex::new(&solids);
+        Bvh { nodes, wide, leaves, leaf_shapes, leaf_ids, solids, columns }
     }
 
     /// The solids, in the caller's order (the order hit indices refer to).
@@ -98,6 +90,18 @@ impl Bvh {
     pub fn bounds(&self) -> Option<Aabb> {
         self.nodes.first().map(|n| n.bounds)
     }
+}
+
+/// The binary SAH tree over `bounds` and the leaf order (original indices).
+pub(crate) fn build_tree(bounds: impl Iterator<Item = Aabb>) -> (Vec<Node>, Vec<u32>) {
+    let mut items: Vec<BuildItem> =
+        bounds.enumerate().map(|(i, b)| BuildItem { bounds: b, centroid: b.center(), id: i as u32 }).collect();
+    let mut nodes = Vec::with_capacity(2 * items.len().max(1));
+    if !items.is_empty() {
+        nodes.push(Node { bounds: Aabb::EMPTY, first: 0, count: 0 });
+        build(&mut nodes, &mut items, 0, 0, 0);
+    }
+    (nodes, items.iter().map(|it| it.id).collect())
 }
 
 /// Builds the subtree of `nodes[node]` over `items` (which start at `offset` in the final
@@ -199,12 +203,22 @@ fn partition(items: &mut [BuildItem], left: impl Fn(&BuildItem) -> bool) -> usiz
 
 /// Depth-first traversal stack capacity (a power of two ≥ 3 entries per 4-wide level,
 /// indices are masked so that the bounds checks vanish).
-const STACK: usize = 128;
+const STACK: usize = 64;
 const _: () = assert!(STACK >= 3 * MAX_DEPTH / 2 + 4 && STACK.is_power_of_two());
 
 impl RayCaster for Bvh {
     fn solids(&self) -> &[Solid] {
         &self.solids
+    }
+
+    /// Planar fans (a level lidar's columns) are cast column-wise in 2.5D (module
+    /// `column`); any other fan ray by ray.
+    fn cast_fan(&self, fan: &Fan, limits: &[f64], hits: &mut [Option<Hit>], scratch: &mut FanScratch) {
+        if fan.planar_within(limits) {
+            self.columns.cast_fan(fan, limits, hits, scratch);
+        } else {
+            cast_each(self, fan, limits, hits);
+        }
     }
 
     fn cast_solids(&self, ray: &Ray, t_max: f64) -> Option<Hit> {

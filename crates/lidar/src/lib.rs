@@ -6,6 +6,7 @@
 pub mod beams;
 pub mod body;
 pub mod bvh;
+pub mod fan;
 pub mod geom;
 pub mod lidar;
 pub mod noise;
@@ -17,10 +18,11 @@ pub use body::{
     BODY_SOLIDS, BodyState, BoundingCylinder, advance_gait_phase, body_solids, gait_phase_rate, stride_length_m,
 };
 pub use bvh::Bvh;
+pub use fan::{Fan, FanScratch};
 pub use geom::{Aabb, Shape, Solid};
 pub use lidar::{LidarConfig, LidarConfigError, Spin};
 pub use noise::noise_key;
 pub use raycast::{
-    BruteForce, Hit, HitTarget, PreparedShape, Ray, RayCaster, SurfaceHit, intersect_floor, intersect_shape,
+    BruteForce, Hit, HitTarget, PreparedShape, Ray, RayByRay, RayCaster, SurfaceHit, intersect_floor, intersect_shape,
 };
 pub use scan::{FrameRequest, ScanError, ScanScratch, ScanStats, SceneAtTime, intensity, scan_frame};

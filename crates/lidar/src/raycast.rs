@@ -12,6 +12,7 @@
 //!   caster returns the same hit;
 //! - the normal is the outward unit normal at the hit point (`normal · dir <= 0`).
 
+use crate::fan::{Fan, FanScratch, cast_each};
 use crate::geom::{Shape, Solid};
 use nalgebra::{Point3, Vector3};
 
@@ -61,6 +62,15 @@ pub trait RayCaster {
 
     /// The solids, indexed as in the hits.
     fn solids(&self) -> &[Solid];
+
+    /// For every ray `k` of `fan`, the nearest solid with `0 < t <= limits[k]` (ties to the
+    /// lower index) into `hits[k]`: the same hits as [`RayCaster::cast_solids`] per ray.
+    /// Casters may share work between the rays (the [`Bvh`](crate::Bvh) casts a planar
+    /// fan column-wise, see [`crate::fan`]); the default casts each ray.
+    fn cast_fan(&self, fan: &Fan, limits: &[f64], hits: &mut [Option<Hit>], scratch: &mut FanScratch) {
+        let _ = scratch;
+        cast_each(self, fan, limits, hits);
+    }
 
     /// The nearest hit among the floor and the solids (a solid exactly as far as the floor
     /// wins, as it stands on it).
@@ -352,6 +362,21 @@ impl RayCaster for BruteForce {
 
     fn solids(&self) -> &[Solid] {
         &self.solids
+    }
+}
+
+/// A caster seen only through its per-ray method: [`RayCaster::cast_fan`] casts each ray
+/// with `cast_solids` (e.g. to compare the column-wise BVH with its 3D traversal).
+#[derive(Debug, Clone, Copy)]
+pub struct RayByRay<'a, C>(pub &'a C);
+
+impl<C: RayCaster> RayCaster for RayByRay<'_, C> {
+    fn cast_solids(&self, ray: &Ray, t_max: f64) -> Option<Hit> {
+        self.0.cast_solids(ray, t_max)
+    }
+
+    fn solids(&self) -> &[Solid] {
+        self.0.solids()
     }
 }
 

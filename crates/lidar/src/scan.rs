@@ -157,17 +157,20 @@ where
 /// Concatenates the chunks' points (chunk order = firing order) into `out`, reusing its
 /// buffers.
 fn write_cloud(chunks: &[Chunk], out: &mut PointCloud) {
-    fn refill<T: Copy>(dst: &mut Vec<T>, parts: impl Iterator<Item = T>) {
+    fn refill<T: Copy>(dst: &mut Vec<T>, chunks: &[Chunk], part: impl Fn(&Chunk) -> &[T]) {
         dst.clear();
-        dst.extend(parts);
+        dst.reserve(chunks.iter().map(|c| part(c).len()).sum());
+        for c in chunks {
+            dst.extend_from_slice(part(c));
+        }
     }
-    refill(&mut out.x, chunks.iter().flat_map(|c| c.points.x.iter().copied()));
-    refill(&mut out.y, chunks.iter().flat_map(|c| c.points.y.iter().copied()));
-    refill(&mut out.z, chunks.iter().flat_map(|c| c.points.z.iter().copied()));
-    refill(out.intensity.get_or_insert_with(Vec::new), chunks.iter().flat_map(|c| c.points.intensity.iter().copied()));
-    refill(out.ring.get_or_insert_with(Vec::new), chunks.iter().flat_map(|c| c.points.ring.iter().copied()));
-    refill(out.time_s.get_or_insert_with(Vec::new), chunks.iter().flat_map(|c| c.points.time_s.iter().copied()));
-    refill(out.category.get_or_insert_with(Vec::new), chunks.iter().flat_map(|c| c.points.category.iter().copied()));
+    refill(&mut out.x, chunks, |c| &c.points.x);
+    refill(&mut out.y, chunks, |c| &c.points.y);
+    refill(&mut out.z, chunks, |c| &c.points.z);
+    refill(out.intensity.get_or_insert_with(Vec::new), chunks, |c| &c.points.intensity);
+    refill(out.ring.get_or_insert_with(Vec::new), chunks, |c| &c.points.ring);
+    refill(out.time_s.get_or_insert_with(Vec::new), chunks, |c| &c.points.time_s);
+    refill(out.category.get_or_insert_with(Vec::new), chunks, |c| &c.points.category);
     out.label = None;
     out.normal = None;
     out.score = None;

@@ -318,3 +318,14 @@ fn bad_inputs_are_reported() {
     let err = scan_frame(&LidarConfig::default(), &room(), &nan_solid, req, &mut out, &mut scratch).unwrap_err();
     assert!(matches!(err, ScanError::BadSolid { index: 0, owner: 4, .. }));
 }
+
+#[test]
+fn column_wise_scan_is_bit_identical_to_the_3d_bvh_scan() {
+    let config = LidarConfig::default();
+    let bvh = Bvh::new(atrium_statics(40, 11));
+    let scene = Atrium::new(70, 1.2, 11);
+    let fast = scan(&config, &bvh, &scene, 3);
+    let slow = scan(&config, &RayByRay(&bvh), &scene, 3);
+    assert!(fast.len() > 20_000);
+    assert_eq!(fast, slow);
+}

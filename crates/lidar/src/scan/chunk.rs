@@ -3,9 +3,10 @@
 
 use super::{Group, ScanError, SceneAtTime, Shared, intensity};
 use crate::bvh::wide::{EMPTY, Node4, WideRay};
+use crate::fan::{Fan, FanScratch, Prism};
 use crate::geom::Solid;
 use crate::noise::column_gaussians;
-use crate::raycast::{HitTarget, PreparedShape, Ray, RayCaster, intersect_floor};
+use crate::raycast::{Hit, HitTarget, PreparedShape, RayCaster, intersect_floor};
 use foresee_core::{Iso3, SimCategory};
 use nalgebra::{Point3, Vector3};
 
@@ -94,6 +95,18 @@ pub(crate) struct Chunk {
     pub points: Points,
     /// Standard normal samples of the current column, one per ring.
     noise: Vec<f64>,
+    /// Prisms of the dynamic solids (culling against planar fans).
+    part_prisms: Vec<Prism>,
+    /// Prisms of the candidate bodies' boxes.
+    group_prisms: Vec<Prism>,
+    /// The current column: sensor-frame beam directions, world-frame fan, per-ray best
+    /// hit, limit and static hit.
+    sensor_dirs: Vec<[f64; 3]>,
+    fan: Fan,
+    fan_scratch: FanScratch,
+    best: Vec<Option<(f64, SimCategory, Vector3<f64>)>>,
+    limits: Vec<f64>,
+    static_hits: Vec<Option<Hit>>,
 }
 
 impl Chunk {
@@ -102,6 +115,7 @@ impl Chunk {
         self.columns = (c0, c1);
         self.solids.clear();
         self.prepared.clear();
+        self.part_prisms.clear();
         self.groups.clear();
         scene.dynamic_solids(time_s, &mut self.solids);
         for (index, s) in self.solids.iter().enumerate() {
@@ -110,6 +124,7 @@ impl Chunk {
             }
             let b = s.shape.aabb();
             self.prepared.push(PreparedShape::new(&s.shape));
+            self.part_prisms.push(Prism::of_with_bounds(&s.shape, &b));
             match self.groups.last_mut() {
                 Some(g) if self.solids[g.start as usize].owner == s.owner => {
                     g.end = index as u32 + 1;
@@ -160,6 +175,8 @@ impl Chunk {
             }
         }
         self.packets.clear();
+        self.group_prisms.clear();
+        self.group_prisms.extend(self.candidates.iter().map(|&gi| Prism::of_bounds(&self.groups[gi as usize].bounds)));
         for (k, &gi) in self.candidates.iter().enumerate() {
             if k % 4 == 0 {
                 self.packets.push(Node4::empty());
@@ -177,28 +194,36 @@ impl Chunk {
         let cfg = sh.config;
         let (c0, c1) = self.columns;
         let statics = sh.statics.solids();
-        self.noise.resize(sh.beam_cos.len(), 0.0);
+        let n = sh.beam_cos.len();
+        self.noise.resize(n, 0.0);
+        self.best.resize(n, None);
+        self.limits.resize(n, 0.0);
+        self.static_hits.resize(n, None);
         for c in c0..c1 {
             let pose = &sh.poses[c as usize];
             if cfg.range_noise_std_m > 0.0 {
                 column_gaussians(sh.noise_key, c, &mut self.noise);
             }
-            let origin = Point3::from(pose.origin);
-            for ring in 0..sh.beam_cos.len() {
-                let ds = [sh.beam_cos[ring] * pose.cos_az, sh.beam_cos[ring] * pose.sin_az, sh.beam_sin[ring]];
-                let ray = Ray { origin, dir: Vector3::from(pose.rotate_to_world(ds)) };
-                let Some((t, category, normal)) = self.nearest(sh.statics, statics, &ray, cfg.max_range_m) else {
-                    continue;
-                };
+            self.sensor_dirs.clear();
+            self.sensor_dirs
+                .extend(sh.beam_cos.iter().zip(sh.beam_sin).map(|(&bc, &bs)| [bc * pose.cos_az, bc * pose.sin_az, bs]));
+            self.fan.set(
+                Point3::from(pose.origin),
+                self.sensor_dirs.iter().map(|&d| Vector3::from(pose.rotate_to_world(d))),
+            );
+            self.nearest(sh.statics, statics, cfg.max_range_m);
+            for ring in 0..n {
+                let Some((t, category, normal)) = self.best[ring] else { continue };
                 if t < cfg.min_range_m {
                     continue;
                 }
+                let ds = self.sensor_dirs[ring];
                 let noisy = if cfg.range_noise_std_m > 0.0 { t + cfg.range_noise_std_m * self.noise[ring] } else { t };
                 let pts = &mut self.points;
                 pts.x.push((ds[0] * noisy) as f32);
                 pts.y.push((ds[1] * noisy) as f32);
                 pts.z.push((ds[2] * noisy) as f32);
-                pts.intensity.push(intensity(category, normal.dot(&ray.dir), t));
+                pts.intensity.push(intensity(category, normal.dot(&self.fan.dirs()[ring]), t));
                 pts.ring.push(ring as u16);
                 pts.time_s.push(pose.time_rel_s as f32);
                 pts.category.push(category);
@@ -206,32 +231,88 @@ impl Chunk {
         }
     }
 
-    /// Nearest of floor, static and dynamic solids within `max_range` (ties: floor <
-    /// static < dynamic priority as documented in [`crate::raycast`]).
-    #[inline]
-    fn nearest<C: RayCaster>(
-        &self,
-        caster: &C,
-        statics: &[Solid],
-        ray: &Ray,
-        max_range: f64,
-    ) -> Option<(f64, SimCategory, Vector3<f64>)> {
-        let mut best: Option<(f64, SimCategory, Vector3<f64>)> = None;
-        let mut limit = max_range;
-        if let Some(f) = intersect_floor(ray, limit) {
-            limit = f.distance_m;
-            best = Some((f.distance_m, SimCategory::Ground, f.normal));
+    /// Nearest of floor, static and dynamic solids within `max_range` for every ray of the
+    /// current fan, into `self.best` (ties: floor < static < dynamic priority as
+    /// documented in [`crate::raycast`]).
+    fn nearest<C: RayCaster>(&mut self, caster: &C, statics: &[Solid], max_range: f64) {
+        for k in 0..self.fan.len() {
+            let ray = self.fan.ray(k);
+            (self.best[k], self.limits[k]) = match intersect_floor(&ray, max_range) {
+                Some(f) => (Some((f.distance_m, SimCategory::Ground, f.normal)), f.distance_m),
+                None => (None, max_range),
+            };
         }
-        if let Some(h) = caster.cast_solids(ray, limit)
-            && let HitTarget::Solid(i) = h.target
-        {
-            limit = h.distance_m;
-            best = Some((h.distance_m, statics[i as usize].category, h.normal));
+        caster.cast_fan(&self.fan, &self.limits, &mut self.static_hits, &mut self.fan_scratch);
+        for k in 0..self.fan.len() {
+            if let Some(h) = self.static_hits[k]
+                && let HitTarget::Solid(i) = h.target
+            {
+                self.limits[k] = h.distance_m;
+                self.best[k] = Some((h.distance_m, statics[i as usize].category, h.normal));
+            }
         }
         if self.packets.is_empty() {
-            return best;
+            return;
         }
-        let wr = WideRay::new(ray);
+        if self.fan.planar_within(&self.limits) {
+            self.dynamic_fan();
+        } else {
+            for k in 0..self.fan.len() {
+                self.dynamic_ray(k);
+            }
+        }
+    }
+
+    /// The dynamic solids against a planar fan: bodies, then their parts, are culled by
+    /// their prisms (see [`crate::fan`]); same tests, in the same order per ray, as
+    /// [`Chunk::dynamic_ray`] minus those that cannot hit.
+    fn dynamic_fan(&mut self) {
+        let fan = &self.fan;
+        let (o, u) = fan.ray2();
+        let along = fan.along();
+        let reach = self.limits.iter().zip(along).fold(0.0_f64, |m, (&l, &h)| m.max(l * h));
+        for (ci, &gi) in self.candidates.iter().enumerate() {
+            let gp = &self.group_prisms[ci];
+            let Some((s_in, s_out)) = gp.interval(o, u) else { continue };
+            if s_out <= 0.0 || s_in > reach {
+                continue;
+            }
+            let (glo, ghi) = fan.ring_range(s_in, s_out, gp.z[0], gp.z[1]);
+            if glo >= ghi {
+                continue;
+            }
+            let g = &self.groups[gi as usize];
+            for j in g.start as usize..g.end as usize {
+                let p = &self.part_prisms[j];
+                let Some((s_in, s_out)) = p.interval(o, u) else { continue };
+                if s_out <= 0.0 || s_in > reach {
+                    continue;
+                }
+                let (lo, hi) = fan.ring_range(s_in, s_out, p.z[0], p.z[1]);
+                #[allow(clippy::needless_range_loop)] // k indexes four arrays and the fan
+                for k in lo.max(glo)..hi.min(ghi) {
+                    let limit = self.limits[k];
+                    if s_in > limit * along[k] {
+                        continue;
+                    }
+                    if let Some(h) = self.prepared[j].intersect(&fan.ray(k), limit)
+                        && (h.distance_m < limit || self.best[k].is_none())
+                    {
+                        self.limits[k] = h.distance_m;
+                        self.best[k] = Some((h.distance_m, self.solids[j].category, h.normal));
+                    }
+                }
+            }
+        }
+    }
+
+    /// The dynamic solids against ray `k` of the current fan, culled by the 4-wide packets
+    /// of body boxes.
+    fn dynamic_ray(&mut self, k: usize) {
+        let ray = self.fan.ray(k);
+        let mut limit = self.limits[k];
+        let mut best = self.best[k];
+        let wr = WideRay::new(&ray);
         for packet in &self.packets {
             let t = wr.hit4(packet, (limit as f32).next_up());
             for (&tl, &child) in t.iter().zip(&packet.child) {
@@ -241,7 +322,7 @@ impl Chunk {
                 let g = &self.groups[child as usize];
                 let range = g.start as usize..g.end as usize;
                 for (s, p) in self.solids[range.clone()].iter().zip(&self.prepared[range]) {
-                    if let Some(h) = p.intersect(ray, limit)
+                    if let Some(h) = p.intersect(&ray, limit)
                         && (h.distance_m < limit || best.is_none())
                     {
                         limit = h.distance_m;
@@ -250,6 +331,7 @@ impl Chunk {
                 }
             }
         }
-        best
+        self.limits[k] = limit;
+        self.best[k] = best;
     }
 }
