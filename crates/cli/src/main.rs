@@ -31,6 +31,12 @@ enum Command {
     Slam(cmd::slam::SlamArgs),
     /// Register two point clouds of the same place (point-to-plane ICP).
     Register(cmd::slam::RegisterArgs),
+    /// Build the map of a building (mapping + refinement sessions).
+    #[command(subcommand)]
+    Map(cmd::annotate::MapCommand),
+    /// Label every lidar point of sessions automatically (ground, permanent, movable,
+    /// dynamic) and write the 2D+time SOGM points.
+    Annotate(cmd::annotate::AnnotateArgs),
     /// Show the resolved configuration.
     #[command(subcommand)]
     Config(cmd::config::ConfigCommand),
@@ -50,6 +56,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Dataset(c) => cmd::dataset::run(c),
         Command::Config(c) => cmd::config::run(c),
         Command::Sim(c) => cmd::sim::run(c),
+        Command::Map(c) => cmd::annotate::map(c),
+        Command::Annotate(a) => cmd::annotate::annotate(a),
         Command::Slam(a) => cmd::slam::slam(a),
         Command::Register(a) => cmd::slam::register(a),
     }

@@ -1,5 +1,6 @@
 //! One module per command group.
 
+pub mod annotate;
 pub mod config;
 pub mod dataset;
 pub mod demo;
