@@ -36,7 +36,16 @@ pub fn fast_atan2(y: f32, x: f32) -> f32 {
 #[inline]
 pub fn wrap_pi(a: f32) -> f32 {
     use std::f32::consts::{PI, TAU};
-    let mut a = a % TAU;
+    // Fast path for differences of two angles in (-π, π] (the only use in the hot loops).
+    let mut a = if a > PI && a <= 3.0 * PI {
+        a - TAU
+    } else if a <= -PI && a > -3.0 * PI {
+        a + TAU
+    } else if a > PI || a <= -PI {
+        a % TAU
+    } else {
+        return a;
+    };
     if a > PI {
         a -= TAU;
     } else if a <= -PI {

@@ -2,6 +2,7 @@
 //! dφ; each cell keeps the smallest range of the slice's frame points falling in it.
 
 use crate::angles::{Spherical, wrap_pi};
+#[cfg(test)]
 use crate::rings::RingModel;
 
 /// One slice's projection frame and its frustum grid. Buffers are reused across frames.
@@ -25,7 +26,15 @@ pub(crate) struct SliceGrid {
     pub ranges: Vec<f32>,
     /// Largest finite cell range, metres (0 when empty).
     pub reach: f32,
+    /// Per column: the largest finite cell range, metres (0 when the column is empty).
+    pub col_reach: Vec<f32>,
+    /// Unit xy directions (sensor frame) of the grid's azimuth edges, widened by
+    /// [`WEDGE_SLACK`], for a trigonometry-free pre-test; `None` when the grid spans ≥ π.
+    pub wedge: Option<([f32; 2], [f32; 2])>,
 }
+
+/// Angular slack of the wedge pre-test, radians (well above the 2e-5 error of `fast_atan2`).
+const WEDGE_SLACK: f32 = 1e-4;
 
 impl SliceGrid {
     /// Expresses a map-frame point in the slice's sensor frame.
@@ -51,6 +60,8 @@ impl SliceGrid {
         if s == 0.0 && c == 0.0 {
             self.n_cols = 0;
             self.ranges.clear();
+            self.col_reach.clear();
+            self.reach = 0.0;
             return;
         }
         self.phi_centre = s.atan2(c) as f32;
@@ -74,7 +85,32 @@ impl SliceGrid {
                 *cell = cell.min(q.range_m);
             }
         }
-        self.reach = self.ranges.iter().copied().filter(|r| r.is_finite()).fold(0.0, f32::max);
+        self.col_reach.clear();
+        self.col_reach.resize(self.n_cols, 0.0);
+        for row in self.ranges.chunks_exact(self.n_cols) {
+            for (reach, &r) in self.col_reach.iter_mut().zip(row) {
+                if r.is_finite() {
+                    *reach = reach.max(r);
+                }
+            }
+        }
+        self.reach = self.col_reach.iter().copied().fold(0.0, f32::max);
+        let span = self.n_cols as f32 * phi_res;
+        self.wedge = (span + 2.0 * WEDGE_SLACK < std::f32::consts::PI).then(|| {
+            let a = self.phi_centre + self.phi_lo - WEDGE_SLACK;
+            let b = a + span + 2.0 * WEDGE_SLACK;
+            ([a.cos(), a.sin()], [b.cos(), b.sin()])
+        });
+    }
+
+    /// Conservative pre-test: false only if the sensor-frame point `q` is certainly outside the
+    /// grid's azimuth range (two cross products instead of an atan2).
+    #[inline]
+    pub fn may_contain(&self, q: [f32; 3]) -> bool {
+        match &self.wedge {
+            Some((lo, hi)) => lo[0] * q[1] - lo[1] * q[0] >= 0.0 && q[0] * hi[1] - q[1] * hi[0] >= 0.0,
+            None => true,
+        }
     }
 
     /// Column of an absolute azimuth (sensor frame), if inside the grid.
@@ -84,13 +120,8 @@ impl SliceGrid {
         if c >= 0.0 && (c as usize) < self.n_cols { Some(c as usize) } else { None }
     }
 
-    /// Largest finite range of column `col` over all rows (0 if none).
-    pub fn column_reach(&self, col: usize) -> f32 {
-        (0..self.n_rows).map(|r| self.ranges[r * self.n_cols + col]).filter(|r| r.is_finite()).fold(0.0, f32::max)
-    }
-
     /// The frustum range `ρ0` and row of a sensor-frame point, or `None` if outside or empty.
-    #[inline]
+    #[cfg(test)]
     pub fn lookup(&self, q: &Spherical, rings: &RingModel) -> Option<(f32, usize)> {
         let row = rings.ring_of(q.elevation)?;
         let col = self.column_of(q.azimuth)?;
@@ -144,7 +175,16 @@ mod tests {
         assert_eq!(grid.column_of(169.8f32.to_radians()), Some(0));
         assert_eq!(grid.column_of(170.3f32.to_radians()), Some(1));
         assert_eq!(grid.column_of((-170.0f32 + 0.2).to_radians()), Some(40));
-        assert!((grid.column_reach(0) - 4.0).abs() < 1e-5);
+        assert!((grid.col_reach[0] - 4.0).abs() < 1e-5);
         assert!((grid.reach - 9.0).abs() < 1e-5);
+        // The wedge pre-test never rejects a point the grid contains, and rejects far ones.
+        assert!(!grid.may_contain([1.0, 0.0, 0.0]) && !grid.may_contain([0.0, 1.0, 0.0]));
+        for k in 0..4000 {
+            let az = -180.0 + k as f32 * 0.09;
+            let q = point(2.0, 0.0, az);
+            let inside = grid.column_of(q.azimuth).is_some();
+            let a = az.to_radians();
+            assert!(!inside || grid.may_contain([a.cos(), a.sin(), 0.0]), "azimuth {az}");
+        }
     }
 }

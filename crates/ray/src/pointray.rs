@@ -394,7 +394,7 @@ impl PointRay {
                 let norm = (w[0] * w[0] + w[1] * w[1]).sqrt().max(1e-6);
                 [w[0] / norm, w[1] / norm]
             };
-            let reach: Vec<f32> = (0..grid.n_cols).map(|c| grid.column_reach(c)).collect();
+            let reach = &grid.col_reach;
             let edge_phi = |e: f32| grid.phi_centre + grid.phi_lo + e * grid.phi_res;
             let mut prev_end: Option<[f32; 2]> = None;
             for e in 0..=grid.n_cols {
@@ -500,12 +500,19 @@ impl FreeTest<'_> {
             let grid = &self.grids[s];
             let q = grid.to_sensor(p);
             let r2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2];
-            if r2 >= grid.reach * grid.reach || r2 <= min_r * min_r {
+            if r2 >= grid.reach * grid.reach || r2 <= min_r * min_r || !grid.may_contain(q) {
                 continue;
             }
-            let sph = Spherical::of(q);
-            let Some((r0, row)) = grid.lookup(&sph, self.rings) else { continue };
-            if cond_a(sph.range_m, r0, self.margin(r0, row)) && self.cond_b(p, n, grid, sph.range_m) {
+            // Azimuth first: the column's reach rejects most points lying behind the scan.
+            let Some(col) = grid.column_of(fast_atan2(q[1], q[0])) else { continue };
+            let reach = grid.col_reach[col];
+            if r2 >= reach * reach {
+                continue;
+            }
+            let range = r2.sqrt();
+            let Some(row) = self.rings.ring_of(fast_atan2(q[2], (q[0] * q[0] + q[1] * q[1]).sqrt())) else { continue };
+            let r0 = grid.ranges[row * grid.n_cols + col];
+            if r0.is_finite() && cond_a(range, r0, self.margin(r0, row)) && self.cond_b(p, n, grid, range) {
                 return true;
             }
         }

@@ -16,6 +16,8 @@ pub struct RingModel {
     lut_lo: f32,
     /// Lookup cell size, radians.
     lut_res: f32,
+    /// `1 / lut_res`.
+    lut_inv: f32,
     /// Lookup cell → ring.
     lut: Vec<u16>,
 }
@@ -66,7 +68,7 @@ impl RingModel {
             }
             lut.push(ring as u16);
         }
-        Ok(RingModel { elevations: e, d_theta, lut_lo, lut_res: theta_res_rad, lut })
+        Ok(RingModel { elevations: e, d_theta, lut_lo, lut_res: theta_res_rad, lut_inv: 1.0 / theta_res_rad, lut })
     }
 
     /// Derives the rings from a frame in the sensor frame. With a `ring` field: the median
@@ -128,7 +130,7 @@ impl RingModel {
     /// gap past the end rings.
     #[inline]
     pub fn ring_of(&self, theta: f32) -> Option<usize> {
-        let c = ((theta - self.lut_lo) / self.lut_res).floor();
+        let c = ((theta - self.lut_lo) * self.lut_inv).floor();
         if c >= 0.0 && (c as usize) < self.lut.len() { Some(usize::from(self.lut[c as usize])) } else { None }
     }
 }
