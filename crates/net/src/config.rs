@@ -157,30 +157,38 @@ impl NetConfig {
 
     /// A network that trains usefully on 2 CPU cores within ~3 h.
     ///
-    /// Only widths change; the topology (5 KPConv levels, 3-level U-Net with 2 resnets per
-    /// level, 40 non-shared propagation blocks of 2 resnets, the 95×95 grid) is the paper's, so
-    /// the data pipeline and losses are identical. Why these widths (measured with
-    /// `examples/net_bench.rs` on the 2-core dev VM, flex backend, see the crate README/report):
+    /// The topology (5 KPConv levels, 3-level U-Net with 2 resnets per level, 40 non-shared
+    /// propagation blocks with one head each, the 95×95 grid) is the paper's, so the data
+    /// pipeline and the losses are identical; the widths and the resnets per propagation step
+    /// change. Why, from `examples/net_bench.rs` on the 2-core dev VM (flex backend, one frame of
+    /// 17.9k points after 0.12 m subsampling):
     ///
-    /// * The cost of the paper network on a CPU is dominated by the 2D part, not the KPConvs:
-    ///   the 80 propagation resnets run on 95×95 maps, and each costs ≈ 2·(C²/2 + 9C²/16)·9025
-    ///   flops per frame, i.e. ≈ 1.9 GFLOP per frame at C = 128 — ~150 GFLOP per frame forward,
-    ///   hopeless at ~50 GFLOP/s. Work scales with C², so the 2D width is cut by 4: propagation
-    ///   and U-Net level 0 at 32 channels (bottleneck 8), the lower U-Net levels at 64 and 128.
-    ///   At that width the 2D chain is memory-bound (BN + LeakyReLU passes over 95×95×32 maps),
-    ///   which is what the measured time reflects.
+    /// * The paper network costs 2.4 s forward and 14.2 s forward+backward per frame here. The 2D
+    ///   part dominates: the 80 propagation resnets on 95×95 maps cost ≈ 1.9 GFLOP each per frame
+    ///   at 128 channels, and work scales with C². So the 2D width is cut by 4 (U-Net
+    ///   [32, 64, 128], propagation at 32, bottleneck 8).
+    /// * At that width the propagation chain is no longer flop-bound but per-op bound: its
+    ///   backward costs ≈ 12 ms per resnet whatever the width (measured 32 ch: 1.93 s for 80
+    ///   resnets; 16 ch: 0.75 s for 80; 32 ch with 1 resnet per step: 0.97 s for 40), so the only
+    ///   lever left is the number of resnets: **one per step** instead of two (each step still
+    ///   has its own block and head, so the output is the paper's [B, 40, 3, H, W]).
     /// * The 3D backbone at `first_features_dim = 32` (level widths 16…512, KPConv widths 8…128)
-    ///   keeps the 5-level receptive field of 4.8 m, which the SOGM needs to see the people in
-    ///   the 8 m input radius, at 1/16 of the paper's parameters.
+    ///   keeps the 4.8 m receptive field of the 5 levels at 1/16 of the paper's parameters and
+    ///   costs ≈ 0.25 s forward+backward per 18k-point frame.
     ///
-    /// Together that is ~1.2 M parameters, and a forward+backward of a 2-frame batch of 20k
-    /// points each takes about a second here (see the benchmark numbers in the report), so
-    /// 3 h is ~10k steps — the same order as the reference's 500 steps × 20 epochs warm-up.
+    /// Result: 1,148,530 trainable parameters. Measured (quiet run; this shared VM drifts ±30 %):
+    /// forward 0.23 s and
+    /// forward+backward 1.9 s for one 17.9k-point frame, 5.1 s for a batch of 2 (the paper preset:
+    /// 1.4 s and 10.1 s for one frame), i.e. ~5k single-frame steps in 3 h. The brief's target of
+    /// "well under a second" for 6 frames of 10k points is not reachable on flex with 40
+    /// sequential propagation blocks: their per-op overhead alone is ≈ 0.5 s per backward even
+    /// at 16 channels and one resnet. On a GPU (`cuda` feature) that overhead disappears.
     pub fn cpu() -> Self {
         let mut c = Self::paper();
         c.preset = "cpu".into();
         c.backbone.first_features_dim = 32;
         c.unet.channels = vec![32, 64, 128];
+        c.propagation.resnets_per_step = 1;
         c
     }
 

@@ -299,3 +299,47 @@ fn check_finite(field: &'static str, values: impl Iterator<Item = f32>) -> Resul
         Some(index) => Err(NetError::NonFinite { field, index }),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::Scene;
+
+    #[test]
+    fn pyramid_is_consistent_and_stacks_batches() {
+        let config = NetConfig::tiny();
+        let clouds: Vec<Cloud> = (0..2).map(|b| Scene::random(b, 0.9).cloud(1200, b + 5, &config)).collect();
+        let pyr = InputPyramid::build(&clouds, &config).unwrap();
+        pyr.validate(&config).unwrap();
+        let single = InputPyramid::build(&clouds[1..], &config).unwrap();
+        for (l, lv) in pyr.levels.iter().enumerate() {
+            let n = lv.points.len();
+            let r2 = config.level_radius_m(l).powi(2) * 1.0001;
+            for (q, row) in lv.points.iter().zip(lv.neighbors.chunks(lv.neighbors_k)) {
+                let mut last = 0.0;
+                for &j in row.iter().filter(|&&j| (j as usize) < n) {
+                    let p = lv.points[j as usize];
+                    let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                    assert!(d2 <= r2 && d2 >= last, "level {l}: not sorted or too far");
+                    last = d2;
+                }
+                assert!(row[0] < n as u32, "a point is its own neighbour");
+            }
+            // the second cloud's rows are the single-cloud rows shifted by the first cloud's length
+            let off = lv.lengths[0] as u32;
+            let one = &single.levels[l];
+            let tail = &lv.neighbors[lv.lengths[0] * lv.neighbors_k..];
+            for (a, b) in tail.chunks(lv.neighbors_k).zip(one.neighbors.chunks(one.neighbors_k)) {
+                let a: Vec<u32> = a.iter().filter(|&&i| (i as usize) < n).map(|i| i - off).collect();
+                let b: Vec<u32> = b.iter().copied().filter(|&i| (i as usize) < one.points.len()).collect();
+                assert_eq!(a, b);
+            }
+        }
+        let mut bad = pyr.clone();
+        bad.levels[0].lengths[0] += 1;
+        assert!(matches!(bad.validate(&config), Err(NetError::BadPyramid { field: "lengths", .. })));
+        let mut nan = clouds[0].clone();
+        nan.points[3][1] = f32::NAN;
+        assert!(matches!(InputPyramid::build(&[nan], &config), Err(NetError::NonFinite { .. })));
+    }
+}

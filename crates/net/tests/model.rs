@@ -31,6 +31,8 @@ fn paper_parameter_count() {
     assert_eq!(g("init_head") + g("merge_head"), 2 * 387);
     assert_eq!(g("prop_net"), 1_423_360);
     assert_eq!(g("head_softmax_2D"), 15_480);
+    assert_eq!(info("cpu").unwrap().total, 1_148_530);
+    assert_eq!(info("tiny").unwrap().total, 20_734);
 }
 
 #[test]
