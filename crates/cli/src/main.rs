@@ -37,6 +37,16 @@ enum Command {
     /// Label every lidar point of sessions automatically (ground, permanent, movable,
     /// dynamic) and write the 2D+time SOGM points.
     Annotate(cmd::annotate::AnnotateArgs),
+    /// The SOGM network: layer table and parameter count.
+    #[command(subcommand)]
+    Net(cmd::net::NetCommand),
+    /// Train the SOGM network on annotated sessions.
+    Train(cmd::net::TrainArgs),
+    /// Predict SOGMs and 3D labels for the frames of a session.
+    Predict(cmd::net::PredictArgs),
+    /// Evaluate predictions against labels and baselines.
+    #[command(subcommand)]
+    Eval(cmd::net::EvalCommand),
     /// Show the resolved configuration.
     #[command(subcommand)]
     Config(cmd::config::ConfigCommand),
@@ -58,6 +68,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim(c) => cmd::sim::run(c),
         Command::Map(c) => cmd::annotate::map(c),
         Command::Annotate(a) => cmd::annotate::annotate(a),
+        Command::Net(c) => cmd::net::net(c),
+        Command::Train(a) => cmd::net::train(a),
+        Command::Predict(a) => cmd::net::predict(a),
+        Command::Eval(c) => cmd::net::eval(c),
         Command::Slam(a) => cmd::slam::slam(a),
         Command::Register(a) => cmd::slam::register(a),
     }

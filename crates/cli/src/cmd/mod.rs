@@ -4,5 +4,6 @@ pub mod annotate;
 pub mod config;
 pub mod dataset;
 pub mod demo;
+pub mod net;
 pub mod sim;
 pub mod slam;
