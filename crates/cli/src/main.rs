@@ -10,7 +10,7 @@ use clap::{Parser, Subcommand};
 /// foresee: a robot learns, with no human labels, where people will be in the next four
 /// seconds, and navigates with that knowledge (Thomas, Zhang, Barfoot, T-RO 2022).
 #[derive(Debug, Parser)]
-#[command(name = "foresee", version, about, propagate_version = true)]
+#[command(name = "foresee", version, propagate_version = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
