@@ -46,6 +46,17 @@ impl PointMapConfig {
         c
     }
 
+    /// Ours, for speed on one core: Table I except a 0.3 m pairing distance (Table I: 2 m) with
+    /// the fine neighbour grid covering it (3 shells of 0.1 m), so every query is answered by the
+    /// fine grid. With an odometry or constant-velocity prior the correct pairs are within a few
+    /// centimetres; the 2 m bound mostly admits far, expensive queries (people, clutter).
+    pub fn fast() -> Self {
+        let mut c = Self::paper();
+        c.icp.max_pairing_dist_m = 0.3;
+        c.map.nn_fine_shells = 3;
+        c
+    }
+
     /// The offline annotation run (`MyhalCollision.py::init_map`, ref §1.9): 9 cm frame grid.
     pub fn offline_annotation() -> Self {
         let mut c = Self::paper();
@@ -57,7 +68,11 @@ impl PointMapConfig {
     pub fn validate(&self) -> Result<(), crate::SlamError> {
         let bad = |m: &str| Err(crate::SlamError::Config(m.to_string()));
         let p = &self.preprocess;
-        if !positive(p.frame_voxel_m) || !positive(self.map.voxel_m) || !positive(self.map.nn_cell_m) {
+        if !positive(p.frame_voxel_m)
+            || !positive(self.map.voxel_m)
+            || !positive(self.map.nn_cell_m)
+            || !positive(self.map.nn_fine_cell_m)
+        {
             return bad("voxel sizes must be > 0");
         }
         if !positive(p.h_scale) || !positive(p.r_scale) {
@@ -195,8 +210,11 @@ pub enum NnIndexKind {
     /// kiddo mutable k-d tree, updated incrementally (the reference uses a dynamic nanoflann tree).
     KdTree,
     /// Hash grid of `nn_cell_m` cells with box-distance pruning (ours; exact within `nn_cell_m`
-    /// × `nn_max_shells`).
+    /// × `nn_max_shells`). A fine grid (`nn_fine_cell_m`, `nn_fine_shells`) is searched first.
     VoxelGrid,
+    /// The fine grid first, then a k-d tree (rebuilt after each update that adds points: for
+    /// static prior maps, where it makes far queries cheap). Exact.
+    GridKdTree,
 }
 
 /// The voxel point map (paper §III-A; ref §1.1).
@@ -212,11 +230,23 @@ pub struct MapConfig {
     /// The voxel-grid search stops after this many shells of cells around the query.
     /// Default 8 (ours; with 0.25 m cells, exact up to the 2 m pairing distance).
     pub nn_max_shells: u32,
+    /// Cell of the fine voxel grid searched first, m. Default 0.1 (ours: a few 3 cm voxels per
+    /// cell, so a query near a surface scans tens of points, not hundreds).
+    pub nn_fine_cell_m: f32,
+    /// Shells of the fine grid; beyond them the coarse grid answers. Default 2 (ours).
+    pub nn_fine_shells: u32,
 }
 
 impl Default for MapConfig {
     fn default() -> Self {
-        MapConfig { voxel_m: 0.03, nn_index: NnIndexKind::VoxelGrid, nn_cell_m: 0.25, nn_max_shells: 8 }
+        MapConfig {
+            voxel_m: 0.03,
+            nn_index: NnIndexKind::VoxelGrid,
+            nn_cell_m: 0.25,
+            nn_max_shells: 8,
+            nn_fine_cell_m: 0.1,
+            nn_fine_shells: 2,
+        }
     }
 }
 

@@ -9,10 +9,11 @@
 //!
 //! Entry points: [`PointMap::new_slam`] + [`PointMap::slam`], [`PointMap::new_localization`] +
 //! [`PointMap::localize`], [`map_from_poses`], [`register_clouds`],
-//! [`loop_closure::close_loops`].
+//! [`loop_closure::close_loops`], [`register_pair`]; trajectory metrics in [`eval`].
 
 pub mod config;
 pub mod error;
+pub mod eval;
 pub mod geom;
 pub mod icp;
 pub mod loop_closure;
@@ -31,4 +32,7 @@ pub use error::SlamError;
 pub use icp::{Icp, IcpFailure, IcpInput, IcpResult, IcpStatus};
 pub use map::Map;
 pub use preprocess::{PreparedFrame, Preprocessor};
-pub use slam::{FrameFlags, FrameResult, PointMap, StageTimings, map_from_poses, register_clouds};
+pub use slam::{
+    FrameFlags, FrameResult, MapBuilder, PairRegistration, PointMap, StageTimings, map_from_poses, register_clouds,
+    register_pair,
+};

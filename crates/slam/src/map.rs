@@ -12,15 +12,25 @@ use foresee_core::PointCloud;
 
 const NONE: u32 = u32::MAX;
 
-/// Hash grid of `cell_m` cells, each a linked list of map indices, searched shell by shell with
-/// box-distance pruning. Exact nearest neighbour within `cell_m · max_shells`.
+/// One point of a grid cell, stored inline so that a cell is scanned in contiguous memory.
+#[derive(Debug, Clone, Copy)]
+struct CellEntry {
+    p: [f32; 3],
+    i: u32,
+}
+
+/// Hash grid of `cell_m` cells, each holding its points inline (contiguous per cell: a cell
+/// scan touches one allocation instead of one cache line per point as a linked list would),
+/// searched shell by shell with box-distance pruning. Exact nearest neighbour within
+/// `cell_m · max_shells`.
 #[derive(Debug, Clone)]
 pub struct VoxelGridIndex {
     cell_m: f32,
     inv: f32,
     max_shells: i32,
-    heads: KeyMap<u32>,
-    next: Vec<u32>,
+    slot_of_cell: KeyMap<u32>,
+    cells: Vec<Vec<CellEntry>>,
+    len: usize,
 }
 
 impl VoxelGridIndex {
@@ -30,23 +40,44 @@ impl VoxelGridIndex {
             cell_m,
             inv: 1.0 / cell_m,
             max_shells: max_shells.min(64) as i32,
-            heads: KeyMap::default(),
-            next: Vec::new(),
+            slot_of_cell: KeyMap::default(),
+            cells: Vec::new(),
+            len: 0,
         }
     }
 
-    /// Adds map point `i` (indices must arrive in increasing order 0, 1, 2 …).
+    /// Adds map point `i` at `p`.
     pub fn insert(&mut self, i: u32, p: [f32; 3]) {
         let key = pack_cell(cell_of(p, self.inv));
-        let head = self.heads.entry(key).or_insert(NONE);
-        self.next.push(*head);
-        debug_assert_eq!(self.next.len() as u32, i + 1);
-        *head = i;
+        let next = self.cells.len() as u32;
+        let slot = *self.slot_of_cell.entry(key).or_insert(next);
+        if slot == next {
+            self.cells.push(Vec::with_capacity(4));
+        }
+        self.cells[slot as usize].push(CellEntry { p, i });
+        self.len += 1;
+    }
+
+    /// Number of points indexed.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when no point is indexed.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
     }
 
     /// Nearest point within `max_d2` (squared metres), as `(index, squared distance)`.
-    pub fn nearest(&self, points: &[[f32; 3]], q: [f32; 3], max_d2: f32) -> Option<(u32, f32)> {
+    pub fn nearest(&self, q: [f32; 3], max_d2: f32) -> Option<(u32, f32)> {
+        self.nearest_within_shells(q, max_d2).0
+    }
+
+    /// As [`Self::nearest`], and whether the answer is exact (false when the shell limit was
+    /// reached before the search radius was covered).
+    pub fn nearest_within_shells(&self, q: [f32; 3], max_d2: f32) -> (Option<(u32, f32)>, bool) {
         let c = cell_of(q, self.inv);
+        let mut exact = false;
         let mut best = (NONE, max_d2);
         // offsets of q inside its cell, for box distances
         let lo: [f32; 3] = std::array::from_fn(|k| q[k] - c[k] as f32 * self.cell_m);
@@ -76,7 +107,7 @@ impl VoxelGridIndex {
                     while dz <= s {
                         let gz = axis_gap(2, dz);
                         if gxy2 + gz * gz < best.1 {
-                            self.scan_cell(points, [c[0] + dx, c[1] + dy, c[2] + dz], q, &mut best);
+                            self.scan_cell([c[0] + dx, c[1] + dy, c[2] + dz], q, &mut best);
                         }
                         // interior cells of the cube were visited by earlier shells
                         dz += if on_shell_xy || dz == s { 1 } else { 2 * s };
@@ -87,25 +118,24 @@ impl VoxelGridIndex {
             // exceeds the best distance
             let guaranteed = (0..3).map(|k| lo[k].min(hi[k])).fold(f32::INFINITY, f32::min) + s as f32 * self.cell_m;
             if guaranteed * guaranteed >= best.1 {
+                exact = true;
                 break;
             }
         }
-        (best.0 != NONE).then_some(best)
+        ((best.0 != NONE).then_some(best), exact)
     }
 
     #[inline]
-    fn scan_cell(&self, points: &[[f32; 3]], cell: [i32; 3], q: [f32; 3], best: &mut (u32, f32)) {
-        let Some(&head) = self.heads.get(&pack_cell(cell)) else {
+    fn scan_cell(&self, cell: [i32; 3], q: [f32; 3], best: &mut (u32, f32)) {
+        let Some(&slot) = self.slot_of_cell.get(&pack_cell(cell)) else {
             return;
         };
-        let mut i = head;
-        while i != NONE {
-            let p = points[i as usize];
+        for e in &self.cells[slot as usize] {
+            let p = e.p;
             let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
-            if d2 < best.1 || (d2 == best.1 && i < best.0) {
-                *best = (i, d2);
+            if d2 < best.1 || (d2 == best.1 && e.i < best.0) {
+                *best = (e.i, d2);
             }
-            i = self.next[i as usize];
         }
     }
 }
@@ -115,15 +145,34 @@ pub enum NnIndex {
     /// kiddo immutable k-d tree, rebuilt after each update that adds points. (kiddo's mutable
     /// tree rejects buckets of points sharing one coordinate, which exact planes produce.)
     KdTree(Option<Box<kiddo::ImmutableKdTree<f32, 3>>>),
-    /// Hash grid.
-    VoxelGrid(VoxelGridIndex),
+    /// Two hash grids: a fine one searched first over a few shells, and the coarse one
+    /// (`nn_cell_m`) when the fine search cannot guarantee the answer. Exact either way.
+    VoxelGrid {
+        /// `nn_fine_cell_m` cells, `nn_fine_shells` shells.
+        fine: VoxelGridIndex,
+        /// `nn_cell_m` cells, `nn_max_shells` shells.
+        coarse: VoxelGridIndex,
+    },
+    /// The fine grid, and a kiddo immutable k-d tree when the fine search cannot guarantee the
+    /// answer (far queries cost O(log n) instead of a scan of every cell within the pairing
+    /// distance). The tree is rebuilt after each update that adds points: for static maps.
+    GridKdTree {
+        /// `nn_fine_cell_m` cells, `nn_fine_shells` shells.
+        fine: VoxelGridIndex,
+        /// Fallback.
+        tree: Option<Box<kiddo::ImmutableKdTree<f32, 3>>>,
+    },
+    /// No neighbour index (maps that are only accumulated, e.g. the secondary map).
+    None,
 }
 
 impl std::fmt::Debug for NnIndex {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             NnIndex::KdTree(t) => write!(f, "NnIndex::KdTree({} points)", t.as_ref().map_or(0, |t| t.size())),
-            NnIndex::VoxelGrid(g) => write!(f, "NnIndex::VoxelGrid({} points)", g.next.len()),
+            NnIndex::VoxelGrid { coarse, .. } => write!(f, "NnIndex::VoxelGrid({} points)", coarse.len()),
+            NnIndex::GridKdTree { fine, .. } => write!(f, "NnIndex::GridKdTree({} points)", fine.len()),
+            NnIndex::None => write!(f, "NnIndex::None"),
         }
     }
 }
@@ -132,20 +181,32 @@ impl NnIndex {
     fn new(cfg: &MapConfig) -> Self {
         match cfg.nn_index {
             NnIndexKind::KdTree => NnIndex::KdTree(None),
-            NnIndexKind::VoxelGrid => NnIndex::VoxelGrid(VoxelGridIndex::new(cfg.nn_cell_m, cfg.nn_max_shells)),
+            NnIndexKind::VoxelGrid => NnIndex::VoxelGrid {
+                fine: VoxelGridIndex::new(cfg.nn_fine_cell_m, cfg.nn_fine_shells),
+                coarse: VoxelGridIndex::new(cfg.nn_cell_m, cfg.nn_max_shells),
+            },
+            NnIndexKind::GridKdTree => {
+                NnIndex::GridKdTree { fine: VoxelGridIndex::new(cfg.nn_fine_cell_m, cfg.nn_fine_shells), tree: None }
+            }
         }
     }
 
     fn insert(&mut self, i: u32, p: [f32; 3]) {
-        if let NnIndex::VoxelGrid(g) = self {
-            g.insert(i, p);
+        if let NnIndex::VoxelGrid { fine, coarse } = self {
+            fine.insert(i, p);
+            coarse.insert(i, p);
+        } else if let NnIndex::GridKdTree { fine, .. } = self {
+            fine.insert(i, p);
         }
     }
 
     /// Rebuilds the k-d tree over all points (no-op for the grid).
     fn refresh(&mut self, points: &[[f32; 3]]) {
-        if let NnIndex::KdTree(t) = self {
-            *t = kiddo::ImmutableKdTree::new_from_slice(points).ok().map(Box::new);
+        match self {
+            NnIndex::KdTree(t) | NnIndex::GridKdTree { tree: t, .. } => {
+                *t = kiddo::ImmutableKdTree::new_from_slice(points).ok().map(Box::new);
+            }
+            _ => {}
         }
     }
 }
@@ -178,6 +239,14 @@ impl Map {
             last_frame: Vec::new(),
             index: NnIndex::new(config),
         }
+    }
+
+    /// An empty map without a neighbour index ([`Map::nearest`] finds nothing): for maps that
+    /// are only accumulated and written, such as the secondary map of localization.
+    pub fn new_unindexed(config: &MapConfig) -> Self {
+        let mut m = Map::new(config);
+        m.index = NnIndex::None;
+        m
     }
 
     /// A map from a cloud with normals (map frame); missing scores count as 1. Points get frame
@@ -286,7 +355,18 @@ impl Map {
                 let r = t.as_ref()?.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
                 (r.distance <= max_d2).then_some((r.item, r.distance))
             }
-            NnIndex::VoxelGrid(g) => g.nearest(&self.points, q, max_d2),
+            NnIndex::VoxelGrid { fine, coarse } => match fine.nearest_within_shells(q, max_d2) {
+                (r, true) => r,
+                (_, false) => coarse.nearest(q, max_d2),
+            },
+            NnIndex::GridKdTree { fine, tree } => match fine.nearest_within_shells(q, max_d2) {
+                (r, true) => r,
+                (_, false) => {
+                    let r = tree.as_ref()?.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
+                    (r.distance <= max_d2).then_some((r.item, r.distance))
+                }
+            },
+            NnIndex::None => None,
         }
     }
 
@@ -347,7 +427,7 @@ mod tests {
     #[test]
     fn nn_indices_match_brute_force() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        for kind in [NnIndexKind::KdTree, NnIndexKind::VoxelGrid] {
+        for kind in [NnIndexKind::KdTree, NnIndexKind::VoxelGrid, NnIndexKind::GridKdTree] {
             let m = random_map(kind);
             for _ in 0..2000 {
                 let q = [rng.random_range(-6.0..6.0), rng.random_range(-6.0..6.0), rng.random_range(-1.0..3.0)];
@@ -365,7 +445,7 @@ mod tests {
             (0..40000).map(|i| [(i % 200) as f32 * 0.031, (i / 200) as f32 * 0.031, 0.0]).collect();
         let n = vec![[0.0, 0.0, 1.0]; pts.len()];
         let s = vec![0.5; pts.len()];
-        for kind in [NnIndexKind::KdTree, NnIndexKind::VoxelGrid] {
+        for kind in [NnIndexKind::KdTree, NnIndexKind::VoxelGrid, NnIndexKind::GridKdTree] {
             let mut m = Map::new(&MapConfig { nn_index: kind, ..MapConfig::default() });
             m.update(&pts, &n, &s, 0);
             for q in [[1.0, 2.0, 0.05], [6.1, 6.1, -0.3], [3.3, 0.2, 0.0]] {

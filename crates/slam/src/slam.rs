@@ -117,6 +117,8 @@ pub struct PointMap {
     icp: Icp,
     motion: Option<MotionState>,
     initial_pose: Iso3,
+    /// Motion prior of the first frame of a new map: (start_from_later, dt_s).
+    first_motion: Option<(Iso3, f64)>,
     frame_count: usize,
     keyframes: Vec<KeyFrame>,
     poses: Vec<Iso3>,
@@ -131,9 +133,20 @@ impl PointMap {
     /// SLAM from scratch. The first frame is placed with its ground plane at z = 0 (ref §1.7)
     /// when the ground heuristic is on, at the identity otherwise.
     pub fn new_slam(config: PointMapConfig) -> Result<Self, SlamError> {
+        Self::new_slam_at(config, Iso3::identity())
+    }
+
+    /// SLAM from scratch with the map frame chosen so that the first frame's sensor pose keeps
+    /// the x, y and yaw of `world_from_sensor_init` (e.g. the first odometry pose, so that the
+    /// SLAM trajectory starts in the odometry frame); roll, pitch and height come from the
+    /// first frame's ground plane when the ground heuristic is on (ref §1.7).
+    pub fn new_slam_at(config: PointMapConfig, world_from_sensor_init: Iso3) -> Result<Self, SlamError> {
         config.validate()?;
+        if !pose_is_finite(&world_from_sensor_init) {
+            return Err(SlamError::NonFinitePose { what: "initial pose" });
+        }
         let map = Map::new(&config.map);
-        Ok(Self::with_map(config, map, Iso3::identity()))
+        Ok(Self::with_map(config, map, world_from_sensor_init))
     }
 
     /// Localization on a prior map, starting from `world_from_sensor_init` (ref §1.8, PS
@@ -153,7 +166,7 @@ impl PointMap {
             return Err(SlamError::NonFinitePose { what: "initial pose" });
         }
         let mut pm = Self::with_map(config, map, world_from_sensor_init);
-        pm.secondary = secondary.then(|| Map::new(&pm.config.map));
+        pm.secondary = secondary.then(|| Map::new_unindexed(&pm.config.map));
         Ok(pm)
     }
 
@@ -166,6 +179,7 @@ impl PointMap {
             icp: Icp::default(),
             motion: None,
             initial_pose,
+            first_motion: None,
             frame_count: 0,
             keyframes: Vec::new(),
             poses: Vec::new(),
@@ -174,6 +188,17 @@ impl PointMap {
             scratch_pts: Vec::new(),
             scratch_nrm: Vec::new(),
             omegas: Vec::new(),
+        }
+    }
+
+    /// Motion prior for the first frame of a new SLAM map: `start_from_later` is the sensor's
+    /// motion over `dt_s` seconds after the first frame's stamp (e.g. from odometry). The first
+    /// frame is then de-skewed with it (extrapolated to the frame's last point time) instead of
+    /// being taken as rigid: a rigid first frame of a moving robot seeds the map with points
+    /// displaced by up to one turn's travel, and every later pose inherits that offset.
+    pub fn set_first_frame_motion(&mut self, start_from_later: Iso3, dt_s: f64) {
+        if pose_is_finite(&start_from_later) && dt_s.is_finite() && dt_s > 1e-6 {
+            self.first_motion = Some((start_from_later, dt_s));
         }
     }
 
@@ -269,10 +294,17 @@ impl PointMap {
         };
         let deskew = self.config.icp.motion_distortion && prep.times_s.is_some() && t_max > t_min;
         let new_map = self.motion.is_none() && update && self.map.is_empty();
+        let first_deskewed = new_map && deskew && self.first_motion.is_some();
         let (h0, t0, init_end) = match &self.motion {
             None => {
                 let h = if new_map { self.first_frame_pose(&prep) } else { self.initial_pose };
-                (h, t_min - (t_max - t_min), h)
+                match self.first_motion {
+                    Some((m, dt)) if first_deskewed => {
+                        let end = h * interpolate_pose(&Iso3::identity(), &m, (t_max - stamp_s) / dt);
+                        (h, stamp_s, end)
+                    }
+                    _ => (h, t_min - (t_max - t_min), h),
+                }
             }
             Some(m) => (m.last_start, m.last_t_min, self.predict(m, odom, stamp_s, t_max)),
         };
@@ -310,7 +342,7 @@ impl PointMap {
         flags.icp_failed = matches!(icp.status, IcpStatus::Failed(_));
         flags.not_converged = icp.status == IcpStatus::NotConverged;
         let h1 = icp.world_from_end;
-        let rigid = !deskew || (self.motion.is_none());
+        let rigid = !deskew || (self.motion.is_none() && !first_deskewed);
         let interp = PoseInterpolator::new(if rigid { &h1 } else { &h0 }, &h1);
         let frac = |t: f64| if rigid { 1.0 } else { (t - t0) / (t_max - t0) };
         let world_from_start = interp.at(frac(t_min));
@@ -508,28 +540,76 @@ pub fn map_from_poses<'a, R: Rng + ?Sized>(
     trajectory: &Trajectory,
     rng: &mut R,
 ) -> Result<Map, SlamError> {
-    config.validate()?;
-    let mut map = Map::new(&config.map);
-    let mut pre = Preprocessor::default();
-    let (mut pts, mut nrm) = (Vec::new(), Vec::new());
-    for (k, (cloud, stamp)) in frames.into_iter().enumerate() {
-        let prep = pre.prepare(cloud, k, &config.preprocess, rng)?;
+    let mut b = MapBuilder::new(config)?;
+    for (cloud, stamp) in frames {
+        b.add_frame(cloud, stamp, trajectory, rng)?;
+    }
+    Ok(b.into_map())
+}
+
+/// [`map_from_poses`] one frame at a time (frames need not all be in memory).
+#[derive(Debug)]
+pub struct MapBuilder {
+    config: PointMapConfig,
+    map: Map,
+    pre: Preprocessor,
+    frame_index: usize,
+    pts: Vec<[f32; 3]>,
+    nrm: Vec<[f32; 3]>,
+}
+
+impl MapBuilder {
+    /// An empty map.
+    pub fn new(config: &PointMapConfig) -> Result<Self, SlamError> {
+        config.validate()?;
+        Ok(MapBuilder {
+            config: config.clone(),
+            map: Map::new(&config.map),
+            pre: Preprocessor::default(),
+            frame_index: 0,
+            pts: Vec::new(),
+            nrm: Vec::new(),
+        })
+    }
+
+    /// Adds a frame (sensor frame at each point's time) placed by `trajectory`
+    /// (`world_from_sensor`). Returns the number of new voxels (0 when the stamp is outside the
+    /// trajectory's span).
+    pub fn add_frame<R: Rng + ?Sized>(
+        &mut self,
+        cloud: &PointCloud,
+        stamp: Stamp,
+        trajectory: &Trajectory,
+        rng: &mut R,
+    ) -> Result<usize, SlamError> {
+        let k = self.frame_index;
+        self.frame_index += 1;
+        let prep = self.pre.prepare(cloud, k, &self.config.preprocess, rng)?;
         let Some(at_stamp) = trajectory.at(stamp) else {
-            continue;
+            return Ok(0);
         };
-        pts.clear();
-        nrm.clear();
+        self.pts.clear();
+        self.nrm.clear();
         for (i, (p, n)) in prep.points.iter().zip(&prep.normals).enumerate() {
             let pose =
                 prep.times_s.as_ref().and_then(|t| trajectory.at(stamp.offset(f64::from(t[i])))).unwrap_or(at_stamp);
             let q = transform_point(&pose, *p);
             let m = pose.rotation * Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]));
-            pts.push([q.x as f32, q.y as f32, q.z as f32]);
-            nrm.push([m.x as f32, m.y as f32, m.z as f32]);
+            self.pts.push([q.x as f32, q.y as f32, q.z as f32]);
+            self.nrm.push([m.x as f32, m.y as f32, m.z as f32]);
         }
-        map.update(&pts, &nrm, &prep.scores, k as i32);
+        Ok(self.map.update(&self.pts, &self.nrm, &prep.scores, k as i32))
     }
-    Ok(map)
+
+    /// The map so far.
+    pub fn map(&self) -> &Map {
+        &self.map
+    }
+
+    /// The finished map.
+    pub fn into_map(self) -> Map {
+        self.map
+    }
 }
 
 /// Registers one cloud on another (`foresee register a.ply b.ply`): the reference cloud
@@ -561,4 +641,71 @@ pub fn register_clouds<R: Rng + ?Sized>(
     let mut icp_cfg = config.icp.clone();
     icp_cfg.ground_heuristic = false;
     Ok(Icp::default().register(&input, &map, &icp_cfg, rng))
+}
+
+/// A registration of two clouds and its quality.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairRegistration {
+    /// The ICP result; `world_from_end` is `reference_from_source`.
+    pub icp: IcpResult,
+    /// Fitness: the fraction of the preprocessed source points (grid-subsampled, with a valid
+    /// normal) whose nearest reference point is within `inlier_dist_m` after the transform.
+    pub fitness: f64,
+    /// RMS distance of those inliers to their nearest reference point, m.
+    pub inlier_rmse_m: f64,
+    /// Preprocessed source points.
+    pub source_points: usize,
+    /// Reference map points.
+    pub reference_points: usize,
+}
+
+/// Registers `source` on `reference` (`foresee register`) and scores the result. The
+/// reference keeps its normals when it has them (e.g. a map), else it is preprocessed on a grid
+/// of the map voxel (`config.map.voxel_m`). Frame indices in errors: 0 = reference, 1 = source.
+pub fn register_pair<R: Rng + ?Sized>(
+    config: &PointMapConfig,
+    reference: &PointCloud,
+    source: &PointCloud,
+    initial: Iso3,
+    inlier_dist_m: f64,
+    rng: &mut R,
+) -> Result<PairRegistration, SlamError> {
+    config.validate()?;
+    if !pose_is_finite(&initial) {
+        return Err(SlamError::NonFinitePose { what: "initial transform" });
+    }
+    let map = if reference.normal.is_some() {
+        Map::from_cloud(reference, &config.map)
+    } else {
+        let mut pc = config.preprocess.clone();
+        pc.frame_voxel_m = config.map.voxel_m;
+        let r = Preprocessor::default().prepare(reference, 0, &pc, rng)?;
+        let mut m = Map::new(&config.map);
+        m.update(&r.points, &r.normals, &r.scores, 0);
+        m
+    };
+    if map.is_empty() {
+        return Err(SlamError::EmptyMap);
+    }
+    let src = Preprocessor::default().prepare(source, 1, &config.preprocess, rng)?;
+    let input = IcpInput { frame: &src, omegas: None, world_from_start: initial, initial_world_from_end: initial };
+    let mut icp_cfg = config.icp.clone();
+    icp_cfg.ground_heuristic = false;
+    let icp = Icp::default().register(&input, &map, &icp_cfg, rng);
+    let max_d2 = (inlier_dist_m * inlier_dist_m) as f32;
+    let (mut inliers, mut sq) = (0usize, 0.0f64);
+    for p in &src.points {
+        let q = transform_point(&icp.world_from_end, *p);
+        if let Some((_, d2)) = map.nearest([q.x as f32, q.y as f32, q.z as f32], max_d2) {
+            inliers += 1;
+            sq += f64::from(d2);
+        }
+    }
+    Ok(PairRegistration {
+        icp,
+        fitness: if src.is_empty() { 0.0 } else { inliers as f64 / src.len() as f64 },
+        inlier_rmse_m: if inliers == 0 { 0.0 } else { (sq / inliers as f64).sqrt() },
+        source_points: src.len(),
+        reference_points: map.len(),
+    })
 }

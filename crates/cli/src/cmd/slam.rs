@@ -43,6 +43,8 @@ pub enum PresetArg {
     Online,
     /// The offline annotation run: 9 cm frame grid.
     Offline,
+    /// Table I with a 0.3 m pairing distance instead of 2 m (faster; ours).
+    Fast,
 }
 
 impl PresetArg {
@@ -51,6 +53,7 @@ impl PresetArg {
             PresetArg::Paper => PointMapConfig::paper(),
             PresetArg::Online => PointMapConfig::online(),
             PresetArg::Offline => PointMapConfig::offline_annotation(),
+            PresetArg::Fast => PointMapConfig::fast(),
         }
     }
 }
@@ -108,8 +111,7 @@ pub struct SlamArgs {
 
 /// Arguments of `register`.
 #[derive(Debug, Args)]
-#[command(
-    long_about = "Registers SOURCE on TARGET with PointMap's point-to-plane ICP and prints the 4x4 transform \
+#[command(long_about = "Registers SOURCE on TARGET with PointMap's point-to-plane ICP and prints the 4x4 transform \
                   target_from_source (it maps source points into the target's frame), its fitness and RMSE.\n\n\
                   Fitness = the fraction of the source's preprocessed points (12 cm grid subsample with a valid \
                   normal) whose nearest target point lies within --inlier-dist after the transform (1 = all \
@@ -118,8 +120,7 @@ pub struct SlamArgs {
                   Normals: a target with nx, ny, nz (e.g. a map) keeps them; otherwise they are estimated on \
                   lidar rings (polar neighbourhoods) when the cloud has a ring or time field, else by k nearest \
                   neighbours. ICP starts from --init (default identity) and needs a start within about a metre \
-                  and a few tens of degrees."
-)]
+                  and a few tens of degrees.")]
 pub struct RegisterArgs {
     /// The cloud to move.
     pub source: PathBuf,
@@ -208,7 +209,10 @@ fn resolve_config(a: &SlamArgs, mode: ModeArg) -> Result<PointMapConfig> {
 }
 
 fn parse_xy_yaw(s: &str) -> Result<Iso3> {
-    let v: Vec<f64> = s.split(',').map(|t| t.trim().parse::<f64>()).collect::<Result<_, _>>()
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
         .with_context(|| format!("--init '{s}': expected x,y,yaw"))?;
     if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
         bail!("--init '{s}': expected three finite numbers x,y,yaw");
@@ -232,6 +236,10 @@ struct Tally {
     flagged: Vec<Flagged>,
     warned_no_time: bool,
     loops: usize,
+    icp_iterations: usize,
+    icp_frames: usize,
+    icp_drawn: usize,
+    icp_inliers: usize,
 }
 
 impl Tally {
@@ -246,6 +254,12 @@ impl Tally {
         s.map_update_s += t.map_update_s;
         s.loop_closure_s += t.loop_closure_s;
         self.process_s += dt_s;
+        if r.icp.iterations > 0 {
+            self.icp_iterations += r.icp.iterations;
+            self.icp_frames += 1;
+            self.icp_drawn += r.icp.drawn;
+            self.icp_inliers += r.icp.inliers;
+        }
         let mut reasons = Vec::new();
         if r.flags.no_per_point_time {
             reasons.push("no per-point time (no de-skew)");
@@ -281,10 +295,9 @@ pub fn slam(a: SlamArgs) -> Result<()> {
     }
     let cfg = resolve_config(&a, mode)?;
     let inputs = load_session(&a)?;
-    let out_dir = a.out.clone().unwrap_or_else(|| Dataset::open(&a.root).map_or_else(
-        |_| a.root.join("slam_offline").join(&a.session),
-        |d| d.map_dir(&a.session),
-    ));
+    let out_dir = a.out.clone().unwrap_or_else(|| {
+        Dataset::open(&a.root).map_or_else(|_| a.root.join("slam_offline").join(&a.session), |d| d.map_dir(&a.session))
+    });
     let quiet = a.quiet || a.json;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
     let odometry = if a.no_odometry { None } else { inputs.odometry.as_ref() };
@@ -304,7 +317,13 @@ pub fn slam(a: SlamArgs) -> Result<()> {
             let mut pm = if mode == ModeArg::Slam {
                 // start in the odometry frame, so the trajectory is comparable without alignment
                 let init = odom_sensor.as_ref().and_then(|o| o.at(first_stamp)).unwrap_or(inputs.base_from_sensor);
-                PointMap::new_slam_at(cfg.clone(), init)?
+                let mut pm = PointMap::new_slam_at(cfg.clone(), init)?;
+                // de-skew the first frame with the odometry over the next frame period
+                let next = inputs.frames.get(1).map_or(first_stamp.offset(0.1), |f| f.stamp);
+                if let Some((o0, o1)) = odom_sensor.as_ref().and_then(|o| Some((o.at(first_stamp)?, o.at(next)?))) {
+                    pm.set_first_frame_motion(o0.inverse() * o1, next.seconds_since(first_stamp));
+                }
+                pm
             } else {
                 let map_path = a.map.as_deref().unwrap_or(Path::new(""));
                 let prior = load_map(map_path, &cfg)?;
@@ -349,7 +368,11 @@ pub fn slam(a: SlamArgs) -> Result<()> {
         }
         ModeArg::Map => {
             let source = inputs.truth.as_ref().or(inputs.odometry.as_ref()).with_context(|| {
-                format!("--mode map needs {} or {}", inputs.session.gt_pose_path().display(), inputs.session.loc_pose_path().display())
+                format!(
+                    "--mode map needs {} or {}",
+                    inputs.session.gt_pose_path().display(),
+                    inputs.session.loc_pose_path().display()
+                )
             })?;
             let traj = to_sensor(source)?;
             let mut builder = MapBuilder::new(&cfg)?;
@@ -361,7 +384,9 @@ pub fn slam(a: SlamArgs) -> Result<()> {
                     bar.suspend(|| eprintln!("warning: {} has no 'time' field: no de-skew", entry.path.display()));
                 }
                 let t0 = Instant::now();
-                builder.add_frame(&cloud, entry.stamp, &traj, &mut rng).with_context(|| format!("frame {}", entry.path.display()))?;
+                builder
+                    .add_frame(&cloud, entry.stamp, &traj, &mut rng)
+                    .with_context(|| format!("frame {}", entry.path.display()))?;
                 tally.process_s += t0.elapsed().as_secs_f64();
                 if let Some(p) = traj.at(entry.stamp) {
                     stamps.push(entry.stamp);
@@ -376,7 +401,10 @@ pub fn slam(a: SlamArgs) -> Result<()> {
     };
     bar.finish_and_clear();
     let wall_s = t_all.elapsed().as_secs_f64();
-    let traj_base = Trajectory::new(traj_sensor.stamps().to_vec(), traj_sensor.poses().iter().map(|p| p * sensor_from_base).collect())?;
+    let traj_base = Trajectory::new(
+        traj_sensor.stamps().to_vec(),
+        traj_sensor.poses().iter().map(|p| p * sensor_from_base).collect(),
+    )?;
 
     // outputs
     std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
@@ -408,6 +436,9 @@ pub fn slam(a: SlamArgs) -> Result<()> {
             "fps_wall": fps_wall,
             "wall_s": wall_s,
             "loops_closed": tally.loops,
+            "icp_iterations_mean": tally.icp_iterations as f64 / tally.icp_frames.max(1) as f64,
+            "icp_drawn_last_iteration_mean": tally.icp_drawn as f64 / tally.icp_frames.max(1) as f64,
+            "icp_inliers_last_iteration_mean": tally.icp_inliers as f64 / tally.icp_frames.max(1) as f64,
             "map_points": map.len(),
             "mount_height_m": inputs.base_from_sensor.translation.z,
             "stage_ms_per_frame": {
@@ -462,9 +493,17 @@ fn rpe_json(r: &Rpe) -> Value {
 fn load_map(path: &Path, cfg: &PointMapConfig) -> Result<Map> {
     let cloud = foresee_io::ply::read_cloud(path).with_context(|| format!("reading map {}", path.display()))?;
     if cloud.normal.is_none() {
-        bail!("map {} has no normals (needs nx, ny, nz; e.g. a map_update_*.ply written by foresee slam)", path.display());
+        bail!(
+            "map {} has no normals (needs nx, ny, nz; e.g. a map_update_*.ply written by foresee slam)",
+            path.display()
+        );
     }
-    let map = Map::from_cloud(&cloud, &cfg.map);
+    // a prior map is static: the fine grid with a k-d tree fallback answers far queries fastest
+    let mut map_cfg = cfg.map.clone();
+    if map_cfg.nn_index == foresee_slam::NnIndexKind::VoxelGrid {
+        map_cfg.nn_index = foresee_slam::NnIndexKind::GridKdTree;
+    }
+    let map = Map::from_cloud(&cloud, &map_cfg);
     if map.is_empty() {
         bail!("map {} has no finite point", path.display());
     }
@@ -486,7 +525,7 @@ pub fn register(a: RegisterArgs) -> Result<()> {
         Some(s) => parse_matrix(s)?,
         None => Iso3::identity(),
     };
-    if !(a.inlier_dist > 0.0) {
+    if !a.inlier_dist.is_finite() || a.inlier_dist <= 0.0 {
         bail!("--inlier-dist must be > 0");
     }
     let mut cfg = PointMapConfig::paper();
