@@ -1,0 +1,223 @@
+//! The prediction sources of paper §VI-B and the 250 ms delay line every SOGM goes through.
+//!
+//! Every source makes SOGMs of 40 layers × 0.1 s on the 95 × 95 × 0.12 m window around the
+//! robot ([`crate::grid::SogmWindow`]); layer j predicts `stamp + (j + 1)·0.1 s`. The
+//! static channels are shared by all SOGM sources (reference §9.3, `gt_sogm.py`):
+//! permanent = the world's walls, doors and pillars rasterised; movable = the current
+//! frame's points labelled table, chair or still person with 0.2 < z < 1.2 m.
+
+use crate::config::PredictionConfig;
+use crate::crowd_record::CrowdRecord;
+use crate::grid::{SogmWindow, StaticRaster, copy_layer0, rasterize_disk};
+use crate::observe::ObservedFrame;
+use foresee_core::{SimCategory, Stamp};
+use foresee_risk::{Sogm, SogmClass};
+use foresee_sim::ActorState;
+use std::collections::VecDeque;
+use std::fmt;
+use std::sync::Arc;
+
+/// What a prediction source gets at each lidar frame.
+#[derive(Debug, Clone, Copy)]
+pub struct PredictInput<'a> {
+    /// Frame stamp, s (simulated time of the frame's first column).
+    pub stamp_s: f64,
+    /// The robot's (estimated) position at the stamp, world m.
+    pub robot_xy: [f64; 2],
+    /// The robot's (estimated) heading at the stamp, rad.
+    pub robot_yaw_rad: f64,
+    /// The frame's points in the world frame.
+    pub frame: &'a ObservedFrame,
+    /// The true actors at the stamp (ground-truth access for the LinSOGM baseline).
+    pub actors: &'a [ActorState],
+}
+
+/// A source of SOGMs, called once per lidar frame.
+pub trait Predictor: Send {
+    /// The method name (for reports).
+    fn name(&self) -> &str;
+    /// The SOGM predicted from this frame, or `None` (NoPreds, or no prediction now).
+    fn predict(&mut self, input: &PredictInput<'_>) -> Option<Sogm>;
+}
+
+/// Builds the static channels shared by the SOGM sources.
+#[derive(Debug, Clone)]
+pub struct StaticChannels {
+    cfg: PredictionConfig,
+    raster: Arc<StaticRaster>,
+}
+
+impl StaticChannels {
+    /// From the prediction parameters and the world's permanent raster.
+    pub fn new(cfg: PredictionConfig, raster: Arc<StaticRaster>) -> StaticChannels {
+        StaticChannels { cfg, raster }
+    }
+
+    /// The parameters.
+    pub fn config(&self) -> &PredictionConfig {
+        &self.cfg
+    }
+
+    /// A SOGM with only the static channels filled (all layers), and its window.
+    pub fn sogm(&self, input: &PredictInput<'_>) -> (Sogm, SogmWindow) {
+        let g = &self.cfg.geometry;
+        let window = SogmWindow::around(input.robot_xy, g);
+        let mut sogm = window.zeros(Stamp::from_secs_f64(input.stamp_s), g);
+        self.raster.fill_permanent(&mut sogm, &window);
+        let [z0, z1] = self.cfg.static_z_m;
+        let n = window.cells;
+        let movable = sogm.layer_mut(0, SogmClass::Movable);
+        let f = input.frame;
+        for ((p, &z), &c) in f.xy.iter().zip(&f.z).zip(&f.category) {
+            let is_movable = matches!(c, SimCategory::Table | SimCategory::Chair | SimCategory::StillPerson);
+            if !is_movable || f64::from(z) <= z0 || f64::from(z) >= z1 {
+                continue;
+            }
+            if let Some((r, col)) = window.cell_of(f64::from(p[0]), f64::from(p[1])) {
+                movable[r * n + col] = 1.0;
+            }
+        }
+        copy_layer0(&mut sogm, SogmClass::Movable);
+        (sogm, window)
+    }
+}
+
+/// NoPreds: no SOGM (the planner uses the lidar frame's obstacle points).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoPreds;
+
+impl Predictor for NoPreds {
+    fn name(&self) -> &str {
+        "NoPreds"
+    }
+    fn predict(&mut self, _input: &PredictInput<'_>) -> Option<Sogm> {
+        None
+    }
+}
+
+/// IgnoreDyn: the static channels only (Thomas et al. 2021).
+#[derive(Debug, Clone)]
+pub struct IgnoreDyn(pub StaticChannels);
+
+impl Predictor for IgnoreDyn {
+    fn name(&self) -> &str {
+        "IgnoreDyn"
+    }
+    fn predict(&mut self, input: &PredictInput<'_>) -> Option<Sogm> {
+        Some(self.0.sogm(input).0)
+    }
+}
+
+/// LinSOGM: each actor's current velocity extrapolated linearly over the horizon, as
+/// disks of `actor_radius_m`.
+#[derive(Debug, Clone)]
+pub struct LinSogm(pub StaticChannels);
+
+impl Predictor for LinSogm {
+    fn name(&self) -> &str {
+        "LinSOGM"
+    }
+    fn predict(&mut self, input: &PredictInput<'_>) -> Option<Sogm> {
+        let (mut sogm, window) = self.0.sogm(input);
+        let r = self.0.cfg.actor_radius_m;
+        for t in 0..sogm.t_steps {
+            let dt = sogm.t0_s + t as f64 * sogm.dt_s;
+            let layer = sogm.layer_mut(t, SogmClass::Dynamic);
+            for a in input.actors {
+                let p = a.position + a.velocity * dt;
+                rasterize_disk(layer, &window, p.x, p.y, r);
+            }
+        }
+        Some(sogm)
+    }
+}
+
+/// GtSOGM: the true future of the replayed crowd, as disks of `actor_radius_m`.
+#[derive(Debug, Clone)]
+pub struct GtSogm {
+    /// Static channels.
+    pub statics: StaticChannels,
+    /// The replayed crowd.
+    pub record: Arc<CrowdRecord>,
+}
+
+impl Predictor for GtSogm {
+    fn name(&self) -> &str {
+        "GtSOGM"
+    }
+    fn predict(&mut self, input: &PredictInput<'_>) -> Option<Sogm> {
+        let (mut sogm, window) = self.statics.sogm(input);
+        let r = self.statics.cfg.actor_radius_m;
+        for t in 0..sogm.t_steps {
+            let at = input.stamp_s + sogm.t0_s + t as f64 * sogm.dt_s;
+            let layer = sogm.layer_mut(t, SogmClass::Dynamic);
+            for i in 0..self.record.actors() {
+                if let Some([x, y]) = self.record.position_at(i, at) {
+                    rasterize_disk(layer, &window, x, y, r);
+                }
+            }
+        }
+        Some(sogm)
+    }
+}
+
+/// The closure type of [`DeepSogm`].
+pub type SogmFn = dyn FnMut(&PredictInput<'_>) -> Option<Sogm> + Send;
+
+/// DeepSOGM: the network's predictions, supplied as a closure (the network plugs in here).
+pub struct DeepSogm {
+    name: String,
+    infer: Box<SogmFn>,
+}
+
+impl DeepSogm {
+    /// A source calling `infer` at each frame.
+    pub fn new(name: impl Into<String>, infer: Box<SogmFn>) -> DeepSogm {
+        DeepSogm { name: name.into(), infer }
+    }
+}
+
+impl fmt::Debug for DeepSogm {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("DeepSogm").field("name", &self.name).finish_non_exhaustive()
+    }
+}
+
+impl Predictor for DeepSogm {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn predict(&mut self, input: &PredictInput<'_>) -> Option<Sogm> {
+        (self.infer)(input)
+    }
+}
+
+/// Holds results until `delay_s` after their stamp (paper §VI-B: "we enforce the same
+/// 250ms delay for the methods using SOGMs").
+#[derive(Debug, Clone)]
+pub struct DelayLine<T> {
+    delay_s: f64,
+    queue: VecDeque<(f64, T)>,
+}
+
+impl<T> DelayLine<T> {
+    /// An empty line of `delay_s`.
+    pub fn new(delay_s: f64) -> DelayLine<T> {
+        DelayLine { delay_s, queue: VecDeque::new() }
+    }
+
+    /// Adds the result computed from data stamped `stamp_s` (stamps must not decrease).
+    pub fn push(&mut self, stamp_s: f64, item: T) {
+        self.queue.push_back((stamp_s, item));
+    }
+
+    /// The newest result released by `now_s` (stamp + delay ≤ now, 1 µs tolerance), with
+    /// its stamp; older ones are dropped.
+    pub fn latest(&mut self, now_s: f64) -> Option<(f64, &T)> {
+        let released = |s: f64| s + self.delay_s <= now_s + 1e-6;
+        while self.queue.len() >= 2 && released(self.queue[1].0) {
+            self.queue.pop_front();
+        }
+        self.queue.front().filter(|(s, _)| released(*s)).map(|(s, t)| (*s, t))
+    }
+}
