@@ -351,3 +351,22 @@ pub fn load_results(dir: &Path) -> Result<ExperimentResults, NavError> {
     let summaries = crate::report::summarize(&cfg.methods, &runs);
     Ok(ExperimentResults { config: cfg, runs, summaries })
 }
+
+/// Renders the stored trace of (`method`, `run`) in `dir` as a GIF at `out` (the world
+/// instance is re-created from `experiment.json` and the run's seed).
+pub fn render_stored_trace(
+    dir: &Path,
+    method: Method,
+    run: usize,
+    out: &Path,
+    opts: &crate::replay::ReplayOptions,
+) -> Result<(), NavError> {
+    let path = dir.join("experiment.json");
+    let text = std::fs::read_to_string(&path).map_err(|source| NavError::Io { path: path.clone(), source })?;
+    let cfg: ExperimentConfig = serde_json::from_str(&text).map_err(|e| json_err(&path, e))?;
+    let tpath = trace_path(dir, method, run);
+    let text = std::fs::read_to_string(&tpath).map_err(|source| NavError::Io { path: tpath.clone(), source })?;
+    let trace: RunTrace = serde_json::from_str(&text).map_err(|e| json_err(&tpath, e))?;
+    let world = cfg.load_world()?.instantiate_with(trace.seed, &cfg.resolved_nav().sim.flow)?;
+    crate::replay::render_trace_gif(&trace, &world, out, opts)
+}

@@ -25,7 +25,10 @@ pub use closed_loop::{CrowdSource, RunOutcome, RunSetup, StageTimings, run_navig
 pub use config::{Ablation, Method, NavConfig, PredictionConfig, SogmGeometry, Source};
 pub use crowd_record::CrowdRecord;
 pub use error::NavError;
-pub use metrics::{EncounterConfig, EncounterMetrics, NavMetrics, NavSample, encounter_metrics, navigation_metrics};
+pub use metrics::{
+    EncounterConfig, EncounterMetrics, NavMetrics, NavSample, encounter_distances, encounter_metrics,
+    navigation_metrics,
+};
 pub use observe::{GroundTruthLocalization, Localization};
 pub use predict::{DeepSogm, DelayLine, PredictInput, Predictor};
 pub use replay::{ReplayOptions, RunTrace, render_trace_gif};

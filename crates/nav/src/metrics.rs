@@ -151,6 +151,11 @@ pub fn nearest_distance(robot_xy: [f64; 2], points: &[[f64; 2]]) -> f64 {
     points.iter().map(|p| (p[0] - robot_xy[0]).hypot(p[1] - robot_xy[1])).fold(f64::INFINITY, f64::min)
 }
 
+/// Per-frame nearest distances from the robot positions to each frame's dynamic points.
+pub fn encounter_distances(robot_xy: &[[f64; 2]], dynamic_points: &[Vec<[f64; 2]>]) -> Vec<f64> {
+    robot_xy.iter().zip(dynamic_points).map(|(r, pts)| nearest_distance(*r, pts)).collect()
+}
+
 /// The encounter metrics of per-frame nearest-dynamic-point distances (e.g. from
 /// [`nearest_distance`] on each frame's dynamic points, robot pose of the frame).
 pub fn encounter_metrics(distances_m: &[f64], cfg: &EncounterConfig) -> EncounterMetrics {

@@ -38,6 +38,7 @@ fn experiment_is_deterministic_and_resumable() {
         density_per_m2: 0.035,
         seed0: 11,
         threads,
+        record_traces: true,
         ..ExperimentConfig::default()
     };
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
@@ -65,4 +66,8 @@ fn experiment_is_deterministic_and_resumable() {
     assert_eq!(foresee_nav::report::runs_csv(&one).lines().count(), 3);
     let pngs = foresee_nav::plot::write_box_plots(&one, a.path()).unwrap();
     assert!(pngs.iter().all(|p| p.exists()));
+    let gif = a.path().join("replay.gif");
+    let opts = ReplayOptions { stride: 10, max_px: 160, ..Default::default() };
+    foresee_nav::experiment::render_stored_trace(a.path(), one.runs[1].method, 1, &gif, &opts).unwrap();
+    assert!(gif.exists());
 }
