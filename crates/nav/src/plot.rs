@@ -52,6 +52,8 @@ fn fmt_tick(v: f64, step: f64) -> String {
         (x - x.round()).abs() < 1e-6 * x.max(1.0)
     });
     let digits = digits.unwrap_or(6) as usize;
+    // No "-0" for a tick that is zero up to rounding.
+    let v = if v.abs() < 1e-6 * step { 0.0 } else { v };
     format!("{v:.digits$}")
 }
 
@@ -166,5 +168,6 @@ mod tests {
         assert_eq!(fmt_tick(0.4, 0.2), "0.4");
         assert_eq!(fmt_tick(120.0, 20.0), "120");
         assert_eq!(fmt_tick(0.25, 0.25), "0.25");
+        assert_eq!(fmt_tick(-1e-17, 2.0), "0");
     }
 }
