@@ -9,24 +9,41 @@
 //! * [`optim`]: the reference SGD and learning-rate schedule; [`checkpoint`]: `.bpk` weights
 //!   plus a JSON config file.
 //! * [`info`]: the per-layer parameter table.
+//! * [`data`]: sessions → examples (merging, rectification, subsampling, augmentation, SOGM
+//!   labels); [`sampler`] and [`batcher`]: frame sampling and the producer thread;
+//!   [`train`]: the training loop with checkpoints and exact resumption.
+//! * [`metrics`] and [`eval`]: SOGM AP (standard and the original variant) with the
+//!   [`baselines`]; [`predict`]: `.npy` outputs ([`npy`]) and pictures.
 //!
 //! "ref §x" in the docs means `reference/network-annotation-sim.md` section x.
 
 pub mod backbone;
+pub mod baselines;
+pub mod batcher;
 pub mod checkpoint;
 pub mod config;
+pub mod data;
 pub mod error;
+pub mod eval;
 pub mod grid2d;
+pub mod infer;
 pub mod info;
 pub mod kernel_points;
 pub mod kpconv;
 pub mod loss;
+pub mod metrics;
 pub mod model;
+pub mod npy;
 pub mod optim;
+pub mod predict;
 pub mod projection;
 pub mod pyramid;
+pub mod sampler;
 pub mod subsample;
 pub mod synthetic;
+pub mod train;
+pub mod train_config;
+pub mod train_log;
 pub mod unet;
 
 pub use checkpoint::{load_checkpoint, save_checkpoint};

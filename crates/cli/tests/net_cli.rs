@@ -1,0 +1,164 @@
+//! `foresee net|train|eval sogm|predict` end to end on tiny simulated sessions with ideal
+//! annotations: training, exact resumption, evaluation against the baselines, prediction
+//! outputs, and clear errors on bad input.
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn foresee() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_foresee"))
+}
+
+fn run(args: &[&str]) -> Output {
+    foresee().args(args).output().unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = run(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "foresee {args:?} failed:\n{err}");
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn fails(args: &[&str], needles: &[&str]) {
+    let out = run(args);
+    assert_eq!(out.status.code(), Some(1), "foresee {args:?} should fail");
+    let err = String::from_utf8_lossy(&out.stderr);
+    for n in needles {
+        assert!(err.contains(n), "foresee {args:?}: error should mention `{n}`:\n{err}");
+    }
+}
+
+fn record(root: &Path, seed: &str) {
+    ok(&["sim", "record", "--duration", "3", "--seed", seed, "--quiet", "--out", root.to_str().unwrap()]);
+}
+
+/// (step, loss) rows of a log.csv.
+fn losses(dir: &Path) -> Vec<(u64, f64)> {
+    let text = std::fs::read_to_string(dir.join("log.csv")).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            (v[1].parse().unwrap(), v[2].parse().unwrap())
+        })
+        .collect()
+}
+
+const TINY: &str = "steps_per_epoch = 3\nbatch_points = 6000\nval_frames = 3\n\
+[data]\nradius_m = 4.0\nreference_dynamic_selection = false\n";
+
+#[test]
+fn net_info_lists_layers() {
+    let text = ok(&["net", "info", "--preset", "tiny"]);
+    assert!(text.contains("20734") || text.contains("20,734"), "{text}");
+    let json: serde_json::Value = serde_json::from_str(&ok(&["net", "info", "--preset", "tiny", "--json"])).unwrap();
+    assert_eq!(json["total"], 20_734);
+    fails(&["net", "info", "--preset", "huge"], &["huge"]);
+}
+
+#[test]
+fn train_resume_eval_predict() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("data");
+    let r = root.to_str().unwrap();
+    record(&root, "1");
+    record(&root, "2");
+    let sessions: Vec<String> = {
+        let mut v: Vec<String> = std::fs::read_dir(root.join("runs"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        v.sort();
+        v
+    };
+    let (train_s, val_s) = (&sessions[0], &sessions[1]);
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let c = cfg.to_str().unwrap();
+    let out_a = dir.path().join("a");
+    let a = out_a.to_str().unwrap();
+
+    // no annotations yet
+    fails(&["train", r, "--preset", "tiny", "--config", c, "--out", a, "--quiet"], &["no annotated frames", train_s]);
+    ok(&["net", "ideal-labels", r]);
+    // a 3 s session has no frame with 4 s of following frames (cpu preset horizon)
+    fails(&["eval", "sogm", r, "--preset", "cpu"], &["4.0 s"]);
+    fails(&["train", r, "--out", a, "--quiet"], &["4.0 s", "following frames"]);
+    // unknown config field
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "epochs = 1\nbatchpoints = 3\n").unwrap();
+    fails(&["train", r, "--config", bad.to_str().unwrap(), "--out", a], &["unknown field", "batchpoints"]);
+
+    // uninterrupted: 2 epochs × 3 steps
+    let common = ["--preset", "tiny", "--config", c, "--val-sessions", val_s.as_str(), "--quiet"];
+    let mut args = vec!["train", r, "--out", a, "--epochs", "2"];
+    args.extend(common);
+    ok(&args);
+    for f in [
+        "model.bpk",
+        "model.json",
+        "optimizer.bpk",
+        "train_state.json",
+        "train_config.toml",
+        "log.csv",
+        "val.csv",
+        "curves.png",
+    ] {
+        assert!(out_a.join(f).exists(), "{f}");
+    }
+    let full = losses(&out_a);
+    assert_eq!(full.len(), 6);
+    assert!(full.iter().all(|(_, l)| l.is_finite() && *l > 0.0));
+
+    // 1 epoch, then resume to 2: the same loss curve
+    let out_b = dir.path().join("b");
+    let b = out_b.to_str().unwrap();
+    let mut args = vec!["train", r, "--out", b, "--epochs", "1"];
+    args.extend(common);
+    ok(&args);
+    assert_eq!(losses(&out_b).len(), 3);
+    let mut args = vec!["train", r, "--out", b, "--epochs", "2", "--resume"];
+    args.extend(common);
+    ok(&args);
+    let resumed = losses(&out_b);
+    assert_eq!(resumed.len(), 6);
+    for ((sa, la), (sb, lb)) in full.iter().zip(&resumed) {
+        assert_eq!(sa, sb);
+        assert!((la - lb).abs() <= 1e-4 * la.abs().max(1.0), "step {sa}: {la} vs resumed {lb}");
+    }
+    // a checkpoint of another preset
+    fails(&["train", r, "--out", b, "--epochs", "3", "--resume", "--preset", "cpu", "--quiet"], &["`tiny`", "`cpu`"]);
+    fails(&["eval", "sogm", r, "--checkpoint", a, "--preset", "cpu"], &["`tiny`", "`cpu`"]);
+
+    // evaluation with the baselines
+    let json = ok(&["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "4", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let names: Vec<&str> = v["summary"].as_array().unwrap().iter().map(|m| m["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["SOGM-net", "Static", "LinSOGM", "GtSOGM"]);
+    assert_eq!(v["report"]["times_s"].as_array().unwrap().len(), 4);
+    let table = ok(&["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "8"]);
+    assert!(table.contains("GtSOGM") && table.contains("Total"), "{table}");
+
+    // prediction: npy, png, gif
+    let pred = dir.path().join("pred");
+    ok(&["predict", r, val_s, "--checkpoint", a, "--out", pred.to_str().unwrap(), "--quiet"]);
+    let npys = std::fs::read_dir(pred.join("sogm")).unwrap().count();
+    assert_eq!(npys, 28, "frames 2..30");
+    assert!(pred.join("sogm.gif").exists());
+    let first = std::fs::read_dir(pred.join("sogm")).unwrap().next().unwrap().unwrap().path();
+    let bytes = std::fs::read(&first).unwrap();
+    assert_eq!(&bytes[..6], b"\x93NUMPY");
+    let header = String::from_utf8_lossy(&bytes[10..128]);
+    assert!(header.contains("'<f4'") && header.contains("(5, 3, 16, 16)"), "{header}");
+    let stem = first.file_stem().unwrap().to_str().unwrap().to_string();
+    assert!(pred.join("png").join(format!("{stem}.png")).exists());
+    let one = dir.path().join("one");
+    ok(&["predict", r, val_s, "--checkpoint", a, "--frame", &stem, "--out", one.to_str().unwrap(), "--quiet"]);
+    assert_eq!(std::fs::read_dir(one.join("labels")).unwrap().count(), 1);
+    fails(
+        &["predict", r, val_s, "--checkpoint", a, "--frame", "1.000000", "--out", one.to_str().unwrap()],
+        &["no such frame"],
+    );
+}

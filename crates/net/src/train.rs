@@ -1,0 +1,257 @@
+//! The training loop (ref §4): batches from the producer thread, the three losses, SGD with
+//! the per-epoch schedule, validation AP every epoch, checkpoints (weights, optimiser state,
+//! sampler state) every few epochs and on request, exact resumption, a CSV log and a picture
+//! of the curves.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::optim::GradientsParams;
+use burn::prelude::*;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::batcher::{Batch, BatchLimits, Producer};
+use crate::checkpoint::{load_checkpoint, save_checkpoint};
+use crate::data::error::io_err;
+use crate::data::{DataError, DataResult, RootIndex, SessionData};
+use crate::eval::{eval_frames, evaluate};
+use crate::loss::{SogmTargets, sogm_loss};
+use crate::model::SogmNet;
+use crate::sampler::Sampler;
+use crate::train_config::{TrainConfig, TrainState};
+use crate::train_log::{LogRow, TrainLog};
+
+/// Where the data is and what to do.
+#[derive(Debug)]
+pub struct TrainOptions<'a> {
+    /// Training roots, in the order of `sampler.shares`.
+    pub roots: Vec<PathBuf>,
+    /// Sessions held out for validation (looked up in every root).
+    pub val_sessions: Vec<String>,
+    /// Output folder: checkpoints, config, logs, curves.
+    pub out: PathBuf,
+    /// Continue the run saved in `out`.
+    pub resume: bool,
+    /// Set (e.g. by a Ctrl-C handler) to save a checkpoint and stop after the current step.
+    pub stop: &'a AtomicBool,
+}
+
+/// What the loop reports as it goes.
+#[derive(Clone, Debug)]
+pub enum TrainEvent {
+    /// Data indexed: frames per root and how many are dynamic; the step to start from.
+    Ready {
+        /// `(root, usable frames, dynamic frames)`.
+        roots: Vec<(PathBuf, usize, usize)>,
+        /// Validation frames.
+        val_frames: usize,
+        /// First global step of this run.
+        start_step: u64,
+    },
+    /// One optimiser step.
+    Step(LogRow),
+    /// End-of-epoch validation: epoch, AP Total (standard, original variant).
+    Validation(usize, f64, f64),
+    /// A checkpoint was written.
+    Checkpoint(PathBuf),
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrainOutcome {
+    /// All epochs done.
+    Finished,
+    /// Stopped on request after this many global steps (checkpoint saved).
+    Interrupted(u64),
+}
+
+/// File names inside the output folder.
+pub mod files {
+    /// Model checkpoint stem (`model.bpk` + `model.json`).
+    pub const MODEL: &str = "model";
+    /// Optimiser state.
+    pub const OPTIMIZER: &str = "optimizer.bpk";
+    /// [`crate::train_config::TrainState`].
+    pub const STATE: &str = "train_state.json";
+    /// The resolved [`crate::train_config::TrainConfig`].
+    pub const CONFIG: &str = "train_config.toml";
+    /// Per-step log.
+    pub const LOG: &str = "log.csv";
+    /// Per-epoch validation log.
+    pub const VAL_LOG: &str = "val.csv";
+    /// Training curves.
+    pub const CURVES: &str = "curves.png";
+}
+
+/// SplitMix64 of `seed` and `k` (per-step loss RNG seed).
+fn mix(seed: u64, k: u64) -> u64 {
+    let mut z = seed.wrapping_add(k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn index_roots(cfg: &TrainConfig, opts: &TrainOptions<'_>) -> DataResult<(Vec<RootIndex>, Vec<SessionData>)> {
+    let mut roots = Vec::new();
+    let mut val = Vec::new();
+    for root in &opts.roots {
+        let names = foresee_io::Dataset::open(root)?.sessions()?;
+        let here: Vec<String> = opts.val_sessions.iter().filter(|v| names.contains(v)).cloned().collect();
+        if !here.is_empty() {
+            let r = RootIndex::build(root.clone(), &here, &[], &cfg.data, &cfg.net)?;
+            val.extend(r.sessions);
+        }
+        roots.push(RootIndex::build(root.clone(), &[], &opts.val_sessions, &cfg.data, &cfg.net)?);
+    }
+    for v in &opts.val_sessions {
+        if !val.iter().any(|s| s.name() == v) {
+            return Err(DataError::Option {
+                field: "val_sessions",
+                reason: format!("session `{v}` is in none of the roots"),
+            });
+        }
+    }
+    Ok((roots, val))
+}
+
+/// Trains (or resumes) and reports through `on_event`.
+pub fn train(
+    cfg: &TrainConfig,
+    opts: &TrainOptions<'_>,
+    on_event: &mut dyn FnMut(TrainEvent),
+) -> DataResult<TrainOutcome> {
+    cfg.validate()?;
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let device = Device::flex().autodiff();
+    let mut model = cfg.net.init(&device)?;
+    let mut optim = cfg.optim.init();
+    let mut saved = None;
+    if opts.resume {
+        // the checkpoint first: a model of another preset is refused before any data is read
+        model = load_checkpoint(model, &out.join(files::MODEL))?;
+        let opath = out.join(files::OPTIMIZER);
+        optim = optim.load(&opath).map_err(|e| DataError::BadFile { path: opath, reason: e.to_string() })?;
+        let path = out.join(files::STATE);
+        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+        let state: TrainState = serde_json::from_str(&text)
+            .map_err(|e| DataError::BadFile { path: path.clone(), reason: e.to_string() })?;
+        saved = Some(state);
+    }
+    let (roots, val_sessions) = index_roots(cfg, opts)?;
+    let val = eval_frames(&val_sessions, &cfg.data, &cfg.net, 1, cfg.val_frames);
+    let mut sampler = Sampler::for_roots(&cfg.sampler, &roots, cfg.seed)?;
+    let mut state = TrainState { epoch: 0, step_in_epoch: 0, global_step: 0, sampler: sampler.state.clone() };
+    if let Some(s) = saved {
+        sampler.restore(s.sampler.clone())?;
+        state = s;
+    }
+    let cpath = out.join(files::CONFIG);
+    foresee_io::atomic::write_bytes_atomic(&cpath, cfg.to_toml().as_bytes()).map_err(io_err(&cpath))?;
+    let mut log = TrainLog::open(out, state.global_step, state.epoch, opts.resume)?;
+    on_event(TrainEvent::Ready {
+        roots: roots.iter().map(|r| (r.root.clone(), r.frames.len(), r.dynamic_count())).collect(),
+        val_frames: val.len(),
+        start_step: state.global_step,
+    });
+    let limits = BatchLimits { max_points: cfg.batch_points, max_frames: cfg.max_batch_frames };
+    let producer = Producer::spawn(Arc::new(roots), sampler, cfg.data.clone(), cfg.net.clone(), limits, cfg.prefetch);
+    let (n_all, steps) = (cfg.data.times(&cfg.net).len(), cfg.net.propagation.steps);
+    let n_past = cfg.data.merged_frames - 1;
+    while state.epoch < cfg.epochs {
+        let lr = cfg.optim.lr_at_epoch(state.epoch);
+        while state.step_in_epoch < cfg.steps_per_epoch {
+            if opts.stop.load(Ordering::SeqCst) {
+                save(out, &model, &optim, &state, &mut log)?;
+                on_event(TrainEvent::Checkpoint(out.clone()));
+                return Ok(TrainOutcome::Interrupted(state.global_step));
+            }
+            let clock = Instant::now();
+            let batch: Batch = producer.next_batch()?;
+            let b = batch.pyramid.batch;
+            let g = cfg.net.grid.size_cells;
+            let all = Tensor::<5>::from_data(TensorData::new(batch.sogm.clone(), [b, n_all, 3, g, g]), &device);
+            let targets = SogmTargets {
+                labels_3d: batch.labels_3d.clone(),
+                now: all.clone().narrow(1, n_past, 1).reshape([b, 3, g, g]),
+                future: all.narrow(1, n_past + 1, steps),
+            };
+            let output = model.forward(&batch.pyramid)?;
+            let mut rng = ChaCha8Rng::seed_from_u64(mix(cfg.seed, state.global_step));
+            let parts = sogm_loss(&output, &targets, &cfg.loss, &mut rng)?;
+            let scalar = |t: &Tensor<1>| t.clone().into_scalar::<f32>();
+            let loss = scalar(&parts.total);
+            if !loss.is_finite() {
+                return Err(DataError::NonFiniteLoss {
+                    loss,
+                    epoch: state.epoch,
+                    step: state.global_step,
+                    frames: batch.frames.join(", "),
+                });
+            }
+            let grads = GradientsParams::from_grads(parts.total.backward(), &model);
+            model = optim.step(lr, model, grads);
+            let row = LogRow {
+                epoch: state.epoch,
+                step: state.global_step,
+                loss,
+                ce_3d: scalar(&parts.ce_3d),
+                init: scalar(&parts.init),
+                prop: scalar(&parts.prop),
+                lr,
+                frames: b,
+                points: batch.pyramid.num_points(),
+                step_s: clock.elapsed().as_secs_f64(),
+            };
+            log.push(&row)?;
+            on_event(TrainEvent::Step(row));
+            state.global_step += 1;
+            state.step_in_epoch += 1;
+            state.sampler = batch.next_state;
+        }
+        if !val.is_empty() {
+            let valid = model.valid();
+            let report = evaluate(Some(&valid), &val_sessions, &val, &cfg.data, &cfg.net, &mut || {})?;
+            let m = &report.methods[0];
+            let (a, o) = (report.summary(m, false).total, report.summary(m, true).total);
+            log.push_val(state.epoch, state.global_step, a, o)?;
+            on_event(TrainEvent::Validation(state.epoch, a, o));
+        }
+        state.epoch += 1;
+        state.step_in_epoch = 0;
+        if state.epoch.is_multiple_of(cfg.checkpoint_every) || state.epoch == cfg.epochs {
+            save(out, &model, &optim, &state, &mut log)?;
+            on_event(TrainEvent::Checkpoint(out.clone()));
+        }
+    }
+    Ok(TrainOutcome::Finished)
+}
+
+/// Writes model, optimiser and state under temporary names, then renames them.
+fn save(
+    out: &Path,
+    model: &SogmNet,
+    optim: &burn::optim::ModuleOptimizer,
+    state: &TrainState,
+    log: &mut TrainLog,
+) -> DataResult<()> {
+    let tmp = out.join(format!("{}-tmp", files::MODEL));
+    save_checkpoint(model, &tmp)?;
+    let otmp = out.join("optimizer-tmp.bpk");
+    optim.save(&otmp).map_err(|e| DataError::BadFile { path: otmp.clone(), reason: e.to_string() })?;
+    for (from, to) in [
+        (tmp.with_extension("bpk"), out.join(files::MODEL).with_extension("bpk")),
+        (tmp.with_extension("json"), out.join(files::MODEL).with_extension("json")),
+        (otmp, out.join(files::OPTIMIZER)),
+    ] {
+        std::fs::rename(&from, &to).map_err(io_err(&to))?;
+    }
+    let spath = out.join(files::STATE);
+    let text = serde_json::to_string_pretty(state).unwrap_or_default();
+    foresee_io::atomic::write_bytes_atomic(&spath, text.as_bytes()).map_err(io_err(&spath))?;
+    log.plot()
+}
