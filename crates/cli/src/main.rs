@@ -47,6 +47,9 @@ enum Command {
     /// Evaluate predictions against labels and baselines.
     #[command(subcommand)]
     Eval(cmd::net::EvalCommand),
+    /// Navigation experiments in the simulator, replays and encounter metrics.
+    #[command(subcommand)]
+    Nav(cmd::nav::NavCommand),
     /// Show the resolved configuration.
     #[command(subcommand)]
     Config(cmd::config::ConfigCommand),
@@ -72,6 +75,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Train(a) => cmd::net::train(a),
         Command::Predict(a) => cmd::net::predict(a),
         Command::Eval(c) => cmd::net::eval(c),
+        Command::Nav(c) => cmd::nav::run(c),
         Command::Slam(a) => cmd::slam::slam(a),
         Command::Register(a) => cmd::slam::register(a),
     }

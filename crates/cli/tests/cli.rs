@@ -140,3 +140,59 @@ fn demo_quick_runs_and_resumes() {
     let text = String::from_utf8_lossy(&second.stdout).into_owned();
     assert!(text.contains("exists, skipped") && !text.contains("(recorded)"), "a second run resumes:\n{text}");
 }
+
+#[test]
+fn nav_experiment_small_world_resumes_and_replays() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/small_room.toml");
+    let run = || {
+        foresee()
+            .args(["nav", "experiment", "--world", world, "--methods", "linsogm", "--runs", "1", "--density", "0.035"])
+            .args(["--seed0", "11", "--traces", "--quiet", "--out"])
+            .arg(dir.path())
+            .output()
+            .unwrap()
+    };
+    let out = run();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(text.contains("LinSOGM"), "{text}");
+    for f in ["summary.md", "runs.csv", "summary.csv", "results.json"] {
+        assert!(dir.path().join(f).exists(), "{f} missing");
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).unwrap()).unwrap();
+    assert_eq!(v["runs"][0]["metrics"]["reached_goal"], true, "{v}");
+    let again = run();
+    assert!(again.status.success());
+    let gif = dir.path().join("r.gif");
+    let out = foresee()
+        .args(["nav", "replay"])
+        .arg(dir.path())
+        .args(["--method", "LinSOGM", "--out"])
+        .arg(&gif)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read(&gif).unwrap().starts_with(b"GIF89a"));
+    let out = foresee().args(["nav", "experiment", "--methods", "teleport", "--out"]).arg(dir.path()).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown method 'teleport'"));
+}
+
+#[test]
+fn nav_encounters_on_a_simulated_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("data");
+    let out = foresee()
+        .args(["sim", "record", "--seed", "5", "--duration", "1", "--quiet", "--name", "2022-01-01_00-00-00", "--out"])
+        .arg(&root)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let out = foresee().args(["nav", "encounters", "--json"]).arg(&root).arg("2022-01-01_00-00-00").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["frames"], 10);
+    assert_eq!(v["labels"], "ground truth");
+}

@@ -1,0 +1,226 @@
+//! `foresee nav …`: navigation experiments in the simulator and encounter metrics.
+
+use crate::progress;
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use foresee_core::{Label, SimCategory};
+use foresee_io::Dataset;
+use foresee_nav::experiment::{ExperimentConfig, render_stored_trace};
+use foresee_nav::{EncounterConfig, Method, ReplayOptions, encounter_distances, encounter_metrics, plot, report};
+use std::path::PathBuf;
+
+/// Navigation in the simulator.
+#[derive(Debug, Subcommand)]
+pub enum NavCommand {
+    /// The paper's simulation protocol: the same tour across the space, random furniture and
+    /// Flow-Follower crowds per run seed (the same seeds for every method). Writes a
+    /// Markdown/CSV/JSON table and box plots (paper Figs. 10–12); resumable.
+    Experiment(ExperimentArgs),
+    /// Render a stored run (recorded with `experiment --traces`) as a top-view GIF.
+    Replay(ReplayArgs),
+    /// Real-robot style metrics of a session (paper Table V): low/high-risk ratios and
+    /// encounters with the nearest dynamic point.
+    Encounters(EncountersArgs),
+}
+
+/// Arguments of `nav experiment`.
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    /// Built-in world (`atrium`, `hall`) or a world TOML file.
+    #[arg(long, default_value = "atrium")]
+    pub world: String,
+    /// Methods, comma-separated: NoPreds, IgnoreDyn, LinSOGM, GtSOGM, DeepSOGM; add `_p1` or
+    /// `_no_t` for the ablations (p = 1, no time diffusion).
+    #[arg(long, default_value = "nopreds,ignoredyn,linsogm,gtsogm")]
+    pub methods: String,
+    /// Runs per method.
+    #[arg(long, default_value_t = 20)]
+    pub runs: usize,
+    /// People per m² (Flow1/2/3 = 0.08/0.14/0.20).
+    #[arg(long, default_value_t = 0.14)]
+    pub density: f64,
+    /// Seed of run 0 (run i uses seed0 + i).
+    #[arg(long, default_value_t = 1)]
+    pub seed0: u64,
+    /// Output folder (finished runs in it are reused).
+    #[arg(long, default_value = "out/nav")]
+    pub out: PathBuf,
+    /// Store a trace per run for `nav replay`.
+    #[arg(long)]
+    pub traces: bool,
+    /// Worker threads (0: all cores). Results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the results as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `nav replay`.
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The experiment folder.
+    pub dir: PathBuf,
+    /// Method of the run.
+    #[arg(long)]
+    pub method: String,
+    /// Run index.
+    #[arg(long, default_value_t = 0)]
+    pub run: usize,
+    /// Output GIF (default `<dir>/replays/<method>_run_<i>.gif`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Arguments of `nav encounters`.
+#[derive(Debug, Args)]
+pub struct EncountersArgs {
+    /// Dataset root.
+    pub root: PathBuf,
+    /// Session name.
+    pub session: String,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs a nav command.
+pub fn run(cmd: NavCommand) -> Result<()> {
+    match cmd {
+        NavCommand::Experiment(a) => experiment(a),
+        NavCommand::Replay(a) => replay(a),
+        NavCommand::Encounters(a) => encounters(a),
+    }
+}
+
+fn parse_methods(s: &str) -> Result<Vec<Method>> {
+    s.split(',').map(|m| m.trim().parse::<Method>().map_err(anyhow::Error::msg)).collect()
+}
+
+fn experiment(a: ExperimentArgs) -> Result<()> {
+    let methods = parse_methods(&a.methods)?;
+    if methods.iter().any(|m| m.source == foresee_nav::Source::DeepSogm) {
+        bail!("DeepSOGM needs a trained network, which `foresee nav experiment` cannot load yet (issue 6)");
+    }
+    let (world, world_toml) = if foresee_sim::world::BUILTIN_WORLDS.contains(&a.world.as_str()) {
+        (a.world.clone(), None)
+    } else {
+        let path = PathBuf::from(&a.world);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("--world '{}': neither a built-in world nor a readable file", a.world))?;
+        let name = path.file_stem().map_or_else(|| a.world.clone(), |s| s.to_string_lossy().into_owned());
+        (name, Some(text))
+    };
+    let cfg = ExperimentConfig {
+        world,
+        world_toml,
+        methods,
+        runs: a.runs,
+        density_per_m2: a.density,
+        seed0: a.seed0,
+        threads: a.threads,
+        record_traces: a.traces,
+        ..ExperimentConfig::default()
+    };
+    let total = (cfg.runs * cfg.methods.len()) as u64;
+    let bar = progress::bar(a.quiet || a.json, total, "navigation runs", "runs");
+    let start = std::time::Instant::now();
+    let results = foresee_nav::run_experiment(&cfg, Some(&a.out), &|p| bar.set_position(p.done as u64))?;
+    bar.finish_and_clear();
+    let md = report::markdown_table(&results);
+    let write = |name: &str, text: &str| {
+        foresee_io::atomic::write_bytes_atomic(&a.out.join(name), text.as_bytes())
+            .with_context(|| format!("writing {}", a.out.join(name).display()))
+    };
+    write("summary.md", &md)?;
+    write("runs.csv", &report::runs_csv(&results))?;
+    write("summary.csv", &report::summary_csv(&results))?;
+    let json = report::results_json(&results)?;
+    write("results.json", &json)?;
+    let plots = plot::write_box_plots(&results, &a.out)?;
+    if a.json {
+        println!("{json}");
+    } else {
+        println!("{md}");
+        for p in plots {
+            println!("{}", p.display());
+        }
+        println!("{} runs in {:.0} s → {}", results.runs.len(), start.elapsed().as_secs_f64(), a.out.display());
+    }
+    Ok(())
+}
+
+fn replay(a: ReplayArgs) -> Result<()> {
+    let method: Method = a.method.parse().map_err(anyhow::Error::msg)?;
+    let out = a.out.unwrap_or_else(|| a.dir.join("replays").join(format!("{method}_run_{:03}.gif", a.run)));
+    render_stored_trace(&a.dir, method, a.run, &out, &ReplayOptions::default())?;
+    println!("{}", out.display());
+    Ok(())
+}
+
+fn encounters(a: EncountersArgs) -> Result<()> {
+    let dataset = Dataset::open(&a.root)?;
+    let session = dataset.session(&a.session)?;
+    let frames = session.frames()?;
+    let Some(first) = frames.first() else { bail!("{}: no frames", session.frames_dir().display()) };
+    let pose_file = if session.annotation_dir().join("correct_traj.ply").exists() {
+        session.annotation_dir().join("correct_traj.ply")
+    } else {
+        session.loc_pose_path()
+    };
+    let traj = foresee_io::poses::read_poses(&pose_file, Some(first.stamp))?;
+    let mount = std::fs::read_to_string(session.sim_dir().join("session.toml"))
+        .ok()
+        .and_then(|t| toml::from_str::<foresee_record::RecordOptions>(&t).ok())
+        .map_or(0.5767, |o| o.lidar.mount_height_m);
+    let mut reader = foresee_io::ply::PlyReader::new();
+    let (mut robot, mut dynamic) = (Vec::new(), Vec::new());
+    let mut source = "none";
+    for f in &frames {
+        let Some(world_from_base) = traj.at(f.stamp) else { continue };
+        let cloud = reader.read_cloud(&f.path)?;
+        let annotated = session.annotated_frame_path(f.stamp);
+        let gt = session.gt_frame_path(f.stamp);
+        let is_dynamic: Vec<bool> = if annotated.exists() {
+            source = "annotated_frames";
+            foresee_io::labels::read_labels(&mut reader, &annotated)?.iter().map(|&l| l == Label::Dynamic).collect()
+        } else if gt.exists() {
+            source = "ground truth";
+            foresee_io::labels::read_categories(&mut reader, &gt)?
+                .iter()
+                .map(|&c| c == SimCategory::MovingPerson)
+                .collect()
+        } else {
+            bail!("{}: no labels for frame {} (annotate the session first)", a.session, f.stamp);
+        };
+        if is_dynamic.len() != cloud.len() {
+            bail!("{}: {} labels for {} points", f.path.display(), is_dynamic.len(), cloud.len());
+        }
+        let world_from_sensor = world_from_base * nalgebra::Translation3::new(0.0, 0.0, mount);
+        let pts: Vec<[f64; 2]> = (0..cloud.len())
+            .filter(|&i| is_dynamic[i])
+            .map(|i| {
+                let p =
+                    world_from_sensor * nalgebra::Point3::new(cloud.x[i] as f64, cloud.y[i] as f64, cloud.z[i] as f64);
+                [p.x, p.y]
+            })
+            .collect();
+        robot.push([world_from_base.translation.x, world_from_base.translation.y]);
+        dynamic.push(pts);
+    }
+    let m = encounter_metrics(&encounter_distances(&robot, &dynamic), &EncounterConfig::default());
+    if a.json {
+        let mut v = serde_json::to_value(&m)?;
+        v["labels"] = serde_json::json!(source);
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{}: {} frames (labels: {source}); low-risk (<1.5 m) {:.1} %, high-risk (<0.6 m) {:.1} %, finish {:.1} s, {} encounters, mean min distance {:.2} m",
+            a.session, m.frames, m.low_risk_pct, m.high_risk_pct, m.span_s, m.encounters, m.mean_min_distance_m
+        );
+    }
+    Ok(())
+}
