@@ -213,7 +213,7 @@ fn encounters(a: EncountersArgs) -> Result<()> {
     }
     let m = encounter_metrics(&encounter_distances(&robot, &dynamic), &EncounterConfig::default());
     if a.json {
-        let mut v = serde_json::to_value(&m)?;
+        let mut v = serde_json::to_value(m)?;
         v["labels"] = serde_json::json!(source);
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
