@@ -1,9 +1,11 @@
 //! `foresee demo`: the whole pipeline on the built-in Atrium, from nothing. Every stage
 //! is skipped when its output exists, so a second run resumes where the first stopped.
 //!
-//! Built so far: recording the mapping, refinement and crowd sessions, the dataset table
-//! and the pictures. Map building, annotation, training, evaluation and navigation are
-//! announced as not built yet.
+//! Built so far: recording the mapping, refinement and crowd sessions, the dataset table,
+//! the pictures, the PointMap map of the mapping session (SLAM with loop closure) and a
+//! crowd session localized on it, and a small navigation comparison (NoPreds, LinSOGM,
+//! GtSOGM; skipped with `--quick`). Annotation, training and the DeepSOGM comparison are
+//! announced as not built into the demo yet.
 
 use crate::progress;
 use anyhow::Result;
@@ -48,6 +50,45 @@ impl Plan {
             }
         }
     }
+}
+
+fn slam_args(
+    root: &std::path::Path,
+    session: &str,
+    map: Option<PathBuf>,
+    out: PathBuf,
+    quiet: bool,
+) -> super::slam::SlamArgs {
+    use clap::Parser;
+    #[derive(Debug, clap::Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        args: super::slam::SlamArgs,
+    }
+    let mut argv: Vec<String> = vec!["slam".into(), root.display().to_string(), session.into()];
+    argv.extend(["--out".into(), out.display().to_string()]);
+    if let Some(m) = map {
+        argv.extend(["--map".into(), m.display().to_string()]);
+    }
+    if quiet {
+        argv.push("--quiet".into());
+    }
+    Wrap::parse_from(argv).args
+}
+
+fn nav_comparison(dir: &std::path::Path, quiet: bool) -> Result<()> {
+    use foresee_nav::experiment::ExperimentConfig;
+    let methods = ["NoPreds", "LinSOGM", "GtSOGM"].iter().map(|m| m.parse()).collect::<Result<Vec<_>, _>>();
+    let cfg =
+        ExperimentConfig { methods: methods.map_err(anyhow::Error::msg)?, runs: 2, ..ExperimentConfig::default() };
+    let bar = progress::bar(quiet, (cfg.runs * cfg.methods.len()) as u64, "  navigation runs", "runs");
+    let results = foresee_nav::run_experiment(&cfg, Some(dir), &|p| bar.set_position(p.done as u64))?;
+    bar.finish_and_clear();
+    let md = foresee_nav::report::markdown_table(&results);
+    foresee_io::atomic::write_bytes_atomic(&dir.join("summary.md"), md.as_bytes())?;
+    foresee_nav::plot::write_box_plots(&results, dir)?;
+    print!("{md}");
+    Ok(())
 }
 
 /// Runs the demo.
@@ -115,9 +156,30 @@ pub fn run(a: DemoArgs) -> Result<()> {
         println!("  {}\n  {}", png.display(), gif.display());
     }
 
-    println!("[4/6] map building and automatic annotation: not built yet (issues 4–5)");
-    println!("[5/6] SOGM network training and evaluation: not built yet (issue 6)");
-    println!("[6/6] navigation comparison: not built yet (issue 7)");
+    println!("[4/6] PointMap: SLAM with loop closure on the mapping session, then localization of a crowd session");
+    let mapping = dataset.sessions()?.into_iter().next().unwrap_or_default();
+    let map_dir = dataset.map_dir(&mapping);
+    let map_ply = map_dir.join("map_update_0001.ply");
+    if !map_ply.exists() {
+        super::slam::slam(slam_args(&root, &mapping, None, map_dir.clone(), a.quiet))?;
+    } else {
+        println!("  {} exists, skipped", map_ply.display());
+    }
+    if let Some(name) = crowd_names.first() {
+        let loc_dir = dataset.session(name)?.annotation_dir().join("demo_localization");
+        if !loc_dir.join("traj_localize.ply").exists() && !loc_dir.join("traj_slam.ply").exists() {
+            super::slam::slam(slam_args(&root, name, Some(map_ply.clone()), loc_dir, a.quiet))?;
+        } else {
+            println!("  localization of {name} exists, skipped");
+        }
+    }
+    println!("[5/6] automatic annotation, SOGM training and evaluation: not in the demo yet (issues 5, 6, 8)");
+    println!("[6/6] navigation comparison in the Atrium (NoPreds, LinSOGM, GtSOGM)");
+    if a.quick {
+        println!("  skipped with --quick (run `foresee nav experiment` or the demo without --quick)");
+    } else {
+        nav_comparison(&a.out.join("nav"), a.quiet)?;
+    }
     println!("demo finished in {:.0} s; outputs in {}", start.elapsed().as_secs_f64(), a.out.display());
     Ok(())
 }
