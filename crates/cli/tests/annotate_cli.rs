@@ -1,0 +1,74 @@
+//! `foresee map build` and `foresee annotate` on a tiny simulated building.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn foresee(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_foresee")).args(args).output().expect("run foresee")
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = foresee(args);
+    assert!(out.status.success(), "foresee {args:?} failed:\n{}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn record(root: &Path, kind: &str, seed: &str, duration: &str) -> String {
+    let out = ok(&[
+        "sim",
+        "record",
+        "--kind",
+        kind,
+        "--seed",
+        seed,
+        "--duration",
+        duration,
+        "--out",
+        root.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    v["session"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn map_build_then_annotate_with_eval() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().to_str().unwrap();
+    let mapping = record(dir.path(), "mapping", "1", "8");
+    let crowd = record(dir.path(), "crowd", "2", "2");
+
+    // No map yet: a clear error.
+    let out = foresee(&["annotate", root, "--quiet"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("foresee map build"), "{err}");
+
+    let built = ok(&["map", "build", root, "--mapping", &mapping, "--ray-every", "2", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&built).unwrap();
+    assert_eq!(v["skipped"], false);
+    assert!(v["ground_points"].as_u64().unwrap() > 1000);
+    let again = ok(&["map", "build", root, "--mapping", &mapping]);
+    assert!(again.contains("skipped"), "{again}");
+
+    // Default sessions: all but the map's own; a missing session fails alone.
+    let out = ok(&["annotate", root, "--eval", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let sessions = v["sessions"].as_array().unwrap();
+    assert_eq!(sessions.len(), 1);
+    assert_eq!(sessions[0]["session"], crowd.as_str());
+    assert_eq!(sessions[0]["outcome"]["status"], "annotated");
+    let overall = &v["eval"]["overall"];
+    let iou = |name: &str| {
+        overall["classes"].as_array().unwrap().iter().find(|c| c["label"] == name).unwrap()["iou"].as_f64().unwrap()
+    };
+    assert!(iou("ground") > 0.9, "{overall}");
+    assert!(iou("dynamic") > 0.5, "{overall}");
+
+    let out = foresee(&["annotate", root, "--sessions", &format!("{crowd},nope")]);
+    assert!(!out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("skipped") && text.contains("FAILED") && text.contains("no session named 'nope'"), "{text}");
+}
