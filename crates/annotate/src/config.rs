@@ -75,6 +75,12 @@ pub struct AnnotateConfig {
     /// A secondary-map (session) point is new when no map point lies within this distance, m.
     /// Ours: the reference keeps the C++ day map's new voxels; 2 voxels of 3 cm. Default 0.06.
     pub new_point_dist_m: f32,
+    /// The new points are thinned to one per voxel of this size, m, before the closings and
+    /// PointRay (ours: the secondary map keeps the 9 cm frame samples in 3 cm voxels, so a
+    /// crowd's trails give millions of new points; thinning them bounds the cost of the buffer
+    /// and PointRay stages while the 0.3 m back-projection stays dense enough). 0 = keep all.
+    /// Default 0.06.
+    pub new_point_voxel_m: f32,
     /// Closing of the map's permanent points over the new points: dilation radius, m. Default
     /// 0.9 (paper §III-C "r = 0.9 m"; ref §8.4 step 2 uses 0.95).
     pub permanent_dilate_m: f32,
@@ -142,6 +148,7 @@ impl Default for AnnotateConfig {
             ray: PointRayConfig::paper(),
             ray_voxel_m: 0.03,
             new_point_dist_m: 0.06,
+            new_point_voxel_m: 0.06,
             permanent_dilate_m: 0.9,
             permanent_erode_m: 0.85,
             ground_dilate_m: 0.2,
@@ -194,6 +201,7 @@ impl AnnotateConfig {
             check(field, positive(v), "must be finite and > 0")?;
         }
         check("ground_clearance_m", non_negative(self.ground_clearance_m), "must be >= 0")?;
+        check("new_point_voxel_m", non_negative(self.new_point_voxel_m), "must be >= 0")?;
         check("sogm_open_dilate_m", non_negative(self.sogm_open_dilate_m), "must be >= 0")?;
         check("dynamic_max_occupancy", in_unit(self.dynamic_max_occupancy), "must be in [0, 1]")?;
         check("movable_min_occupancy", in_unit(self.movable_min_occupancy), "must be in [0, 1]")?;

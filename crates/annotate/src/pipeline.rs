@@ -395,8 +395,20 @@ fn run_session(
     let inside = |p: &[f32; 3]| {
         map.limits.is_none_or(|l| (0..3).all(|k| f64::from(p[k]) >= l[k][0] && f64::from(p[k]) <= l[k][1]))
     };
-    let is_new = new_point_mask(&map.trees, sec_pts, cfg.new_point_dist_m);
-    let new_idx: Vec<usize> = (0..sec_pts.len()).filter(|&i| is_new[i] && inside(&sec_pts[i])).collect();
+    // Thin the session's points first (one per voxel of new_point_voxel_m), then keep the new
+    // ones: both steps bound the cost of the closings and of PointRay.
+    let mut cand: Vec<usize> = (0..sec_pts.len()).filter(|&i| inside(&sec_pts[i])).collect();
+    if cfg.new_point_voxel_m > 0.0 {
+        let inv = 1.0 / cfg.new_point_voxel_m;
+        let mut seen = std::collections::HashSet::with_capacity(cand.len());
+        cand.retain(|&i| {
+            let p = sec_pts[i];
+            seen.insert(((p[0] * inv).floor() as i32, (p[1] * inv).floor() as i32, (p[2] * inv).floor() as i32))
+        });
+    }
+    let cand_pts: Vec<[f32; 3]> = cand.iter().map(|&i| sec_pts[i]).collect();
+    let is_new = new_point_mask(&map.trees, &cand_pts, cfg.new_point_dist_m);
+    let new_idx: Vec<usize> = cand.iter().zip(&is_new).filter(|(_, n)| **n).map(|(&i, _)| i).collect();
     let new_pts: Vec<[f32; 3]> = new_idx.iter().map(|&i| sec_pts[i]).collect();
     let new_labels = close_static(&map.trees, &new_pts, cfg).map_err(morpho("static closings"))?;
     let mut points = map.points.clone();
