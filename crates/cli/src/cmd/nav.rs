@@ -172,10 +172,8 @@ fn encounters(a: EncountersArgs) -> Result<()> {
         session.loc_pose_path()
     };
     let traj = foresee_io::poses::read_poses(&pose_file, Some(first.stamp))?;
-    let mount = std::fs::read_to_string(session.sim_dir().join("session.toml"))
-        .ok()
-        .and_then(|t| toml::from_str::<foresee_record::RecordOptions>(&t).ok())
-        .map_or(0.5767, |o| o.lidar.mount_height_m);
+    let mount = foresee_annotate::inputs::lidar_mount_height(&session)?
+        .unwrap_or(foresee_annotate::inputs::DEFAULT_MOUNT_HEIGHT_M);
     let mut reader = foresee_io::ply::PlyReader::new();
     let (mut robot, mut dynamic) = (Vec::new(), Vec::new());
     let mut source = "none";
@@ -199,7 +197,7 @@ fn encounters(a: EncountersArgs) -> Result<()> {
         if is_dynamic.len() != cloud.len() {
             bail!("{}: {} labels for {} points", f.path.display(), is_dynamic.len(), cloud.len());
         }
-        let world_from_sensor = world_from_base * nalgebra::Translation3::new(0.0, 0.0, mount);
+        let world_from_sensor = world_from_base * foresee_annotate::inputs::base_from_sensor(mount);
         let pts: Vec<[f64; 2]> = (0..cloud.len())
             .filter(|&i| is_dynamic[i])
             .map(|i| {

@@ -183,17 +183,12 @@ fn load_session(a: &SlamArgs) -> Result<SessionInputs> {
     Ok(SessionInputs { session, frames, base_from_sensor, mount_source, odometry, truth })
 }
 
-/// `[lidar] mount_height_m` of `sim/session.toml`, else the default.
+/// `[lidar] mount_height_m` of `sim/session.toml` (the rule shared with annotation), else the default.
 fn mount_height(session: &Session, default_m: f64) -> Result<(f64, String)> {
-    let path = session.sim_dir().join("session.toml");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        return Ok((default_m, "--mount-height".into()));
-    };
-    let value: toml::Value = toml::from_str(&text).with_context(|| format!("{}: invalid TOML", path.display()))?;
-    match value.get("lidar").and_then(|l| l.get("mount_height_m")).and_then(toml::Value::as_float) {
-        Some(h) if h.is_finite() => Ok((h, path.display().to_string())),
-        _ => Ok((default_m, "--mount-height".into())),
-    }
+    Ok(match foresee_annotate::inputs::lidar_mount_height(session)? {
+        Some(h) => (h, session.sim_dir().join("session.toml").display().to_string()),
+        None => (default_m, "--mount-height".into()),
+    })
 }
 
 fn resolve_config(a: &SlamArgs, mode: ModeArg) -> Result<PointMapConfig> {
