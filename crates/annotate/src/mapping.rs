@@ -115,15 +115,7 @@ impl Cloud {
     }
 
     fn to_point_cloud(&self) -> PointCloud {
-        let mut c = PointCloud::with_capacity(self.points.len());
-        for p in &self.points {
-            c.x.push(p[0]);
-            c.y.push(p[1]);
-            c.z.push(p[2]);
-        }
-        c.normal = Some(std::array::from_fn(|k| self.normals.iter().map(|n| n[k]).collect()));
-        c.score = Some(self.scores.clone());
-        c
+        cloud_with_normals(&self.points, &self.normals, &self.scores)
     }
 }
 
@@ -315,4 +307,17 @@ fn write_map(
     out.label = Some(labels);
     foresee_io::ply::write_cloud(path, &out, PlyFormat::BinaryLittleEndian)?;
     Ok((g, p))
+}
+
+/// A point cloud with normals and scores from row-wise arrays (map exports).
+pub(crate) fn cloud_with_normals(points: &[[f32; 3]], normals: &[[f32; 3]], scores: &[f32]) -> PointCloud {
+    let mut c = PointCloud::with_capacity(points.len());
+    for p in points {
+        c.x.push(p[0]);
+        c.y.push(p[1]);
+        c.z.push(p[2]);
+    }
+    c.normal = Some(std::array::from_fn(|k| normals.iter().map(|n| n[k]).collect()));
+    c.score = Some(scores.to_vec());
+    c
 }

@@ -216,14 +216,7 @@ impl LoadedMap {
     }
 
     fn to_map(&self, cfg: &AnnotateConfig) -> Map {
-        let mut c = PointCloud::with_capacity(self.points.len());
-        for p in &self.points {
-            c.x.push(p[0]);
-            c.y.push(p[1]);
-            c.z.push(p[2]);
-        }
-        c.normal = Some(std::array::from_fn(|k| self.normals.iter().map(|n| n[k]).collect()));
-        c.score = Some(self.scores.clone());
+        let c = crate::mapping::cloud_with_normals(&self.points, &self.normals, &self.scores);
         Map::from_cloud(&c, &cfg.localization.map)
     }
 }
