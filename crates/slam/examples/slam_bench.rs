@@ -51,13 +51,7 @@ fn localize_all(
     let t = Instant::now();
     for (k, (cloud, stamp)) in frames.iter().enumerate() {
         let r = pm.localize(cloud, *stamp, None, &mut rng).unwrap();
-        let s = r.timings;
-        st.setup_s += s.setup_s;
-        st.subsample_s += s.subsample_s;
-        st.normals_s += s.normals_s;
-        st.weights_s += s.weights_s;
-        st.icp_s += s.icp_s;
-        st.map_update_s += s.map_update_s;
+        st.accumulate(&r.timings);
         err += (r.world_from_sensor.translation.vector - truth[k].translation.vector).norm();
     }
     let elapsed = t.elapsed().as_secs_f64();
@@ -114,7 +108,7 @@ fn main() {
             let mut acc = 0.0f32;
             for p in q {
                 let r = if brute { m.nearest_brute_force(*p, 4.0) } else { m.nearest(*p, 4.0) };
-                acc += r.map_or(0.0, |x| x.1);
+                acc += r.map_or(0.0, |x| x.d2);
             }
             (t.elapsed().as_secs_f64() / q.len() as f64 * 1e9, acc)
         };

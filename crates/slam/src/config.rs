@@ -46,6 +46,19 @@ impl PointMapConfig {
         c
     }
 
+    /// Localization on a prior map: Table I (12 cm frame grid, 600 samples, 2 m / 12 cm
+    /// rejection, 0.01 m / 0.001 rad, 100 iterations) with the reference's online localization
+    /// setting of no final averaging (`icp_avg_steps 1`, ref §1.3: the averaging window of 5
+    /// belongs to the offline mapping runs; with it ICP needs ≥ 11 iterations instead of ~4,
+    /// for the same ATE, see `foresee/examples/loc_bench.rs`), and the approximate far search
+    /// of [`NnIndexKind::GridApprox`] (exact within 0.2 m).
+    pub fn localize() -> Self {
+        let mut c = Self::paper();
+        c.icp.avg_steps = 1;
+        c.map.nn_index = NnIndexKind::GridApprox;
+        c
+    }
+
     /// Ours, for speed on one core: Table I except a 0.3 m pairing distance (Table I: 2 m) with
     /// the fine neighbour grid covering it (3 shells of 0.1 m), so every query is answered by the
     /// fine grid. With an odometry or constant-velocity prior the correct pairs are within a few
@@ -72,6 +85,7 @@ impl PointMapConfig {
             || !positive(self.map.voxel_m)
             || !positive(self.map.nn_cell_m)
             || !positive(self.map.nn_fine_cell_m)
+            || !positive(self.map.nn_far_voxel_m)
         {
             return bad("voxel sizes must be > 0");
         }
@@ -215,6 +229,15 @@ pub enum NnIndexKind {
     /// The fine grid first, then a k-d tree (rebuilt after each update that adds points: for
     /// static prior maps, where it makes far queries cheap). Exact.
     GridKdTree,
+    /// The fine grid first (exact within its shells), then, for farther queries, the nearest
+    /// of a sparse representative subset (one map point per `nn_far_voxel_m` voxel) in a k-d
+    /// tree: approximate beyond the fine radius, with the returned point at most
+    /// `√3·nn_far_voxel_m` farther than the true nearest. Far queries cost ~0.3 µs instead of
+    /// ~9 µs for the exact tree on a million-point map (a k-d tree must visit every leaf
+    /// within the answer's distance). Like KISS-ICP's voxel-hash search, the far pairs are
+    /// mostly people and unmapped clutter; `examples/loc_bench.rs` measures that the ATE does
+    /// not change. For static prior maps (localization).
+    GridApprox,
 }
 
 /// The voxel point map (paper §III-A; ref §1.1).
@@ -235,6 +258,8 @@ pub struct MapConfig {
     pub nn_fine_cell_m: f32,
     /// Shells of the fine grid; beyond them the coarse grid answers. Default 2 (ours).
     pub nn_fine_shells: u32,
+    /// Voxel of the representative subset of [`NnIndexKind::GridApprox`], m. Default 0.15 (ours).
+    pub nn_far_voxel_m: f32,
 }
 
 impl Default for MapConfig {
@@ -246,6 +271,7 @@ impl Default for MapConfig {
             nn_max_shells: 8,
             nn_fine_cell_m: 0.1,
             nn_fine_shells: 2,
+            nn_far_voxel_m: 0.15,
         }
     }
 }

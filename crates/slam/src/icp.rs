@@ -298,15 +298,14 @@ impl Icp {
                 (Point3::new(q.x, q.y, cfg.ground_z_m), Vector3::z(), 1.0)
             } else {
                 let qf = [q.x as f32, q.y as f32, q.z as f32];
-                let Some((j, _)) = map.nearest(qf, max_d2 as f32) else {
+                let Some(hit) = map.nearest(qf, max_d2 as f32) else {
                     continue;
                 };
-                let (m, n) = (map.points()[j as usize], map.normals()[j as usize]);
-                let m = Point3::new(f64::from(m[0]), f64::from(m[1]), f64::from(m[2]));
+                let (m, n) = (hit.point, hit.normal);
                 (
-                    m,
+                    Point3::new(f64::from(m[0]), f64::from(m[1]), f64::from(m[2])),
                     Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2])),
-                    f64::from(map.scores()[j as usize]),
+                    f64::from(hit.score),
                 )
             };
             let diff = q - reference;

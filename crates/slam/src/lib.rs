@@ -30,7 +30,7 @@ pub use config::{
 };
 pub use error::SlamError;
 pub use icp::{Icp, IcpFailure, IcpInput, IcpResult, IcpStatus};
-pub use map::Map;
+pub use map::{Map, MapMatch};
 pub use preprocess::{PreparedFrame, Preprocessor};
 pub use slam::{
     FrameFlags, FrameResult, MapBuilder, PairRegistration, PointMap, StageTimings, map_from_poses, register_clouds,

@@ -12,25 +12,77 @@ use foresee_core::PointCloud;
 
 const NONE: u32 = u32::MAX;
 
-/// One point of a grid cell, stored inline so that a cell is scanned in contiguous memory.
+/// One point of a grid cell, stored inline with its normal and score so that a cell is scanned
+/// in contiguous memory and the matched point needs no further (random) access to the map's
+/// arrays: on a million-point map those three extra cache misses cost as much as the search.
 #[derive(Debug, Clone, Copy)]
 struct CellEntry {
     p: [f32; 3],
     i: u32,
+    n: [f32; 3],
+    s: f32,
 }
 
-/// Hash grid of `cell_m` cells, each holding its points inline (contiguous per cell: a cell
+/// A map point found by a neighbour query.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapMatch {
+    /// Index in the map (insertion order).
+    pub index: u32,
+    /// Squared distance to the query, m².
+    pub d2: f32,
+    /// The point, map frame.
+    pub point: [f32; 3],
+    /// Its unit normal.
+    pub normal: [f32; 3],
+    /// Its normal score.
+    pub score: f32,
+}
+
+impl CellEntry {
+    #[inline]
+    fn to_match(self, d2: f32) -> MapMatch {
+        MapMatch { index: self.i, d2, point: self.p, normal: self.n, score: self.s }
+    }
+}
+
+/// Cells per block side (8³ cells a block).
+const BLOCK_BITS: i32 = 3;
+const BLOCK_SIDE: i32 = 1 << BLOCK_BITS;
+const BLOCK_CELLS: usize = (BLOCK_SIDE * BLOCK_SIDE * BLOCK_SIDE) as usize;
+
+/// Sparse grid of `cell_m` cells, each holding its points inline (contiguous per cell: a cell
 /// scan touches one allocation instead of one cache line per point as a linked list would),
 /// searched shell by shell with box-distance pruning. Exact nearest neighbour within
 /// `cell_m · max_shells`.
+///
+/// Cells are found through blocks of 8³ cells: a hash from block to a dense table of cell
+/// slots. A search visits up to 5³ cells that nearly always lie in one or two blocks, so it
+/// costs one or two hash lookups instead of one per cell (on a million-point map each hash
+/// lookup is a cache miss; per-cell hashing cost 2 µs a query).
 #[derive(Debug, Clone)]
 pub struct VoxelGridIndex {
     cell_m: f32,
     inv: f32,
     max_shells: i32,
-    slot_of_cell: KeyMap<u32>,
+    block_of: KeyMap<u32>,
+    blocks: Vec<[u32; BLOCK_CELLS]>,
     cells: Vec<Vec<CellEntry>>,
     len: usize,
+}
+
+/// The block of a cell and the cell's place in it.
+#[inline]
+fn block_split(c: [i32; 3]) -> (u64, usize) {
+    let b = [c[0] >> BLOCK_BITS, c[1] >> BLOCK_BITS, c[2] >> BLOCK_BITS];
+    let m = BLOCK_SIDE - 1;
+    let local = ((c[2] & m) << (2 * BLOCK_BITS)) | ((c[1] & m) << BLOCK_BITS) | (c[0] & m);
+    (pack_cell(b), local as usize)
+}
+
+/// The last block looked up during one search.
+struct BlockCache {
+    key: u64,
+    block: u32,
 }
 
 impl VoxelGridIndex {
@@ -40,22 +92,50 @@ impl VoxelGridIndex {
             cell_m,
             inv: 1.0 / cell_m,
             max_shells: max_shells.min(64) as i32,
-            slot_of_cell: KeyMap::default(),
+            block_of: KeyMap::default(),
+            blocks: Vec::new(),
             cells: Vec::new(),
             len: 0,
         }
     }
 
-    /// Adds map point `i` at `p`.
-    pub fn insert(&mut self, i: u32, p: [f32; 3]) {
-        let key = pack_cell(cell_of(p, self.inv));
-        let next = self.cells.len() as u32;
-        let slot = *self.slot_of_cell.entry(key).or_insert(next);
-        if slot == next {
+    /// Slot of `cell` in `cells`, `NONE` when empty.
+    #[inline]
+    fn slot(&self, cell: [i32; 3], cache: &mut BlockCache) -> u32 {
+        let (key, local) = block_split(cell);
+        if key != cache.key {
+            cache.key = key;
+            cache.block = self.block_of.get(&key).copied().unwrap_or(NONE);
+        }
+        if cache.block == NONE { NONE } else { self.blocks[cache.block as usize][local] }
+    }
+
+    /// Adds map point `i` at `p` with normal `n` and score `s`.
+    pub fn insert(&mut self, i: u32, p: [f32; 3], n: [f32; 3], s: f32) {
+        let (key, local) = block_split(cell_of(p, self.inv));
+        let next_block = self.blocks.len() as u32;
+        let b = *self.block_of.entry(key).or_insert(next_block);
+        if b == next_block {
+            self.blocks.push([NONE; BLOCK_CELLS]);
+        }
+        let slot = &mut self.blocks[b as usize][local];
+        if *slot == NONE {
+            *slot = self.cells.len() as u32;
             self.cells.push(Vec::with_capacity(4));
         }
-        self.cells[slot as usize].push(CellEntry { p, i });
+        self.cells[*slot as usize].push(CellEntry { p, i, n, s });
         self.len += 1;
+    }
+
+    /// Replaces the normal and score of point `i` (at `p`).
+    pub fn set_normal(&mut self, i: u32, p: [f32; 3], n: [f32; 3], s: f32) {
+        let slot = self.slot(cell_of(p, self.inv), &mut BlockCache { key: u64::MAX, block: NONE });
+        if slot != NONE
+            && let Some(e) = self.cells[slot as usize].iter_mut().find(|e| e.i == i)
+        {
+            e.n = n;
+            e.s = s;
+        }
     }
 
     /// Number of points indexed.
@@ -68,17 +148,18 @@ impl VoxelGridIndex {
         self.len == 0
     }
 
-    /// Nearest point within `max_d2` (squared metres), as `(index, squared distance)`.
-    pub fn nearest(&self, q: [f32; 3], max_d2: f32) -> Option<(u32, f32)> {
+    /// Nearest point within `max_d2` (squared metres).
+    pub fn nearest(&self, q: [f32; 3], max_d2: f32) -> Option<MapMatch> {
         self.nearest_within_shells(q, max_d2).0
     }
 
     /// As [`Self::nearest`], and whether the answer is exact (false when the shell limit was
     /// reached before the search radius was covered).
-    pub fn nearest_within_shells(&self, q: [f32; 3], max_d2: f32) -> (Option<(u32, f32)>, bool) {
+    pub fn nearest_within_shells(&self, q: [f32; 3], max_d2: f32) -> (Option<MapMatch>, bool) {
         let c = cell_of(q, self.inv);
         let mut exact = false;
-        let mut best = (NONE, max_d2);
+        let mut best = (None::<CellEntry>, max_d2);
+        let mut cache = BlockCache { key: u64::MAX, block: NONE };
         // offsets of q inside its cell, for box distances
         let lo: [f32; 3] = std::array::from_fn(|k| q[k] - c[k] as f32 * self.cell_m);
         let hi: [f32; 3] = std::array::from_fn(|k| self.cell_m - lo[k]);
@@ -107,7 +188,7 @@ impl VoxelGridIndex {
                     while dz <= s {
                         let gz = axis_gap(2, dz);
                         if gxy2 + gz * gz < best.1 {
-                            self.scan_cell([c[0] + dx, c[1] + dy, c[2] + dz], q, &mut best);
+                            self.scan_cell([c[0] + dx, c[1] + dy, c[2] + dz], q, &mut best, &mut cache);
                         }
                         // interior cells of the cube were visited by earlier shells
                         dz += if on_shell_xy || dz == s { 1 } else { 2 * s };
@@ -122,19 +203,20 @@ impl VoxelGridIndex {
                 break;
             }
         }
-        ((best.0 != NONE).then_some(best), exact)
+        (best.0.map(|e| e.to_match(best.1)), exact)
     }
 
     #[inline]
-    fn scan_cell(&self, cell: [i32; 3], q: [f32; 3], best: &mut (u32, f32)) {
-        let Some(&slot) = self.slot_of_cell.get(&pack_cell(cell)) else {
+    fn scan_cell(&self, cell: [i32; 3], q: [f32; 3], best: &mut (Option<CellEntry>, f32), cache: &mut BlockCache) {
+        let slot = self.slot(cell, cache);
+        if slot == NONE {
             return;
-        };
+        }
         for e in &self.cells[slot as usize] {
             let p = e.p;
             let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
-            if d2 < best.1 || (d2 == best.1 && e.i < best.0) {
-                *best = (e.i, d2);
+            if d2 < best.1 || (d2 == best.1 && best.0.is_some_and(|b| e.i < b.i)) {
+                *best = (Some(*e), d2);
             }
         }
     }
@@ -162,6 +244,17 @@ pub enum NnIndex {
         /// Fallback.
         tree: Option<Box<kiddo::ImmutableKdTree<f32, 3>>>,
     },
+    /// The fine grid, then the nearest of a representative subset ([`NnIndexKind::GridApprox`]).
+    GridApprox {
+        /// `nn_fine_cell_m` cells, `nn_fine_shells` shells.
+        fine: VoxelGridIndex,
+        /// `nn_far_voxel_m`: first point of each voxel.
+        far_voxel_m: f32,
+        /// The representatives' map indices, in tree order.
+        reps: Vec<u32>,
+        /// k-d tree over the representatives (item = position in `reps`).
+        tree: Option<Box<kiddo::ImmutableKdTree<f32, 3>>>,
+    },
     /// No neighbour index (maps that are only accumulated, e.g. the secondary map).
     None,
 }
@@ -172,6 +265,9 @@ impl std::fmt::Debug for NnIndex {
             NnIndex::KdTree(t) => write!(f, "NnIndex::KdTree({} points)", t.as_ref().map_or(0, |t| t.size())),
             NnIndex::VoxelGrid { coarse, .. } => write!(f, "NnIndex::VoxelGrid({} points)", coarse.len()),
             NnIndex::GridKdTree { fine, .. } => write!(f, "NnIndex::GridKdTree({} points)", fine.len()),
+            NnIndex::GridApprox { fine, reps, .. } => {
+                write!(f, "NnIndex::GridApprox({} points, {} representatives)", fine.len(), reps.len())
+            }
             NnIndex::None => write!(f, "NnIndex::None"),
         }
     }
@@ -188,15 +284,30 @@ impl NnIndex {
             NnIndexKind::GridKdTree => {
                 NnIndex::GridKdTree { fine: VoxelGridIndex::new(cfg.nn_fine_cell_m, cfg.nn_fine_shells), tree: None }
             }
+            NnIndexKind::GridApprox => NnIndex::GridApprox {
+                fine: VoxelGridIndex::new(cfg.nn_fine_cell_m, cfg.nn_fine_shells),
+                far_voxel_m: cfg.nn_far_voxel_m,
+                reps: Vec::new(),
+                tree: None,
+            },
         }
     }
 
-    fn insert(&mut self, i: u32, p: [f32; 3]) {
+    fn insert(&mut self, i: u32, p: [f32; 3], n: [f32; 3], s: f32) {
         if let NnIndex::VoxelGrid { fine, coarse } = self {
-            fine.insert(i, p);
-            coarse.insert(i, p);
-        } else if let NnIndex::GridKdTree { fine, .. } = self {
-            fine.insert(i, p);
+            fine.insert(i, p, n, s);
+            coarse.insert(i, p, n, s);
+        } else if let NnIndex::GridKdTree { fine, .. } | NnIndex::GridApprox { fine, .. } = self {
+            fine.insert(i, p, n, s);
+        }
+    }
+
+    fn set_normal(&mut self, i: u32, p: [f32; 3], n: [f32; 3], s: f32) {
+        if let NnIndex::VoxelGrid { fine, coarse } = self {
+            fine.set_normal(i, p, n, s);
+            coarse.set_normal(i, p, n, s);
+        } else if let NnIndex::GridKdTree { fine, .. } | NnIndex::GridApprox { fine, .. } = self {
+            fine.set_normal(i, p, n, s);
         }
     }
 
@@ -205,6 +316,19 @@ impl NnIndex {
         match self {
             NnIndex::KdTree(t) | NnIndex::GridKdTree { tree: t, .. } => {
                 *t = kiddo::ImmutableKdTree::new_from_slice(points).ok().map(Box::new);
+            }
+            NnIndex::GridApprox { far_voxel_m, reps, tree, .. } => {
+                // first point (insertion order) of each far voxel
+                let inv = 1.0 / *far_voxel_m;
+                let mut seen = KeyMap::<()>::default();
+                reps.clear();
+                for (i, p) in points.iter().enumerate() {
+                    if seen.insert(pack_cell(cell_of(*p, inv)), ()).is_none() {
+                        reps.push(i as u32);
+                    }
+                }
+                let rp: Vec<[f32; 3]> = reps.iter().map(|&i| points[i as usize]).collect();
+                *tree = kiddo::ImmutableKdTree::new_from_slice(&rp).ok().map(Box::new);
             }
             _ => {}
         }
@@ -268,6 +392,7 @@ impl Map {
             }
         }
         m.update(&pts, &nrm, &sc, -1);
+        m.compact_index();
         m
     }
 
@@ -331,13 +456,14 @@ impl Map {
                 self.scores.push(s);
                 self.first_frame.push(frame_index);
                 self.last_frame.push(frame_index);
-                self.index.insert(next, *p);
+                self.index.insert(next, *p, *n, s);
             } else {
                 let k = slot as usize;
                 self.last_frame[k] = frame_index;
                 if s > self.scores[k] {
                     self.normals[k] = *n;
                     self.scores[k] = s;
+                    self.index.set_normal(slot, self.points[k], *n, s);
                 }
             }
         }
@@ -347,13 +473,43 @@ impl Map {
         self.points.len() - before
     }
 
-    /// Nearest map point to `q` within `sqrt(max_d2)` metres: `(index, squared distance)`.
+    /// A neighbour index over all points, filled in the spatial order of the fine grid (block,
+    /// then cell) so that neighbouring cells sit next to each other in memory: on a static map
+    /// a query then touches a few consecutive cache lines instead of one allocation per cell.
+    fn build_index(&self, cfg: &MapConfig) -> NnIndex {
+        let mut index = NnIndex::new(cfg);
+        let inv = 1.0 / cfg.nn_fine_cell_m;
+        let mut order: Vec<(u64, u16, u32)> = self
+            .points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let (block, local) = block_split(cell_of(*p, inv));
+                (block, local as u16, i as u32)
+            })
+            .collect();
+        order.sort_unstable();
+        for (_, _, i) in order {
+            let k = i as usize;
+            index.insert(i, self.points[k], self.normals[k], self.scores[k]);
+        }
+        index.refresh(&self.points);
+        index
+    }
+
+    /// Rebuilds the neighbour index in spatial order (see [`Map::build_index`]); for maps that
+    /// will no longer change, such as a prior map for localization. Answers are unchanged.
+    pub fn compact_index(&mut self) {
+        self.index = self.build_index(&self.config);
+    }
+
+    /// Nearest map point to `q` within `sqrt(max_d2)` metres.
     #[inline]
-    pub fn nearest(&self, q: [f32; 3], max_d2: f32) -> Option<(u32, f32)> {
+    pub fn nearest(&self, q: [f32; 3], max_d2: f32) -> Option<MapMatch> {
         match &self.index {
             NnIndex::KdTree(t) => {
                 let r = t.as_ref()?.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
-                (r.distance <= max_d2).then_some((r.item, r.distance))
+                (r.distance <= max_d2).then(|| self.match_of(r.item, r.distance))
             }
             NnIndex::VoxelGrid { fine, coarse } => match fine.nearest_within_shells(q, max_d2) {
                 (r, true) => r,
@@ -363,15 +519,27 @@ impl Map {
                 (r, true) => r,
                 (_, false) => {
                     let r = tree.as_ref()?.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
-                    (r.distance <= max_d2).then_some((r.item, r.distance))
+                    (r.distance <= max_d2).then(|| self.match_of(r.item, r.distance))
+                }
+            },
+            NnIndex::GridApprox { fine, reps, tree, .. } => match fine.nearest_within_shells(q, max_d2) {
+                (r, true) => r,
+                (_, false) => {
+                    let r = tree.as_ref()?.query(&q).nearest_one::<kiddo::SquaredEuclidean<f32>>().execute();
+                    (r.distance <= max_d2).then(|| self.match_of(reps[r.item as usize], r.distance))
                 }
             },
             NnIndex::None => None,
         }
     }
 
+    fn match_of(&self, i: u32, d2: f32) -> MapMatch {
+        let k = i as usize;
+        MapMatch { index: i, d2, point: self.points[k], normal: self.normals[k], score: self.scores[k] }
+    }
+
     /// Brute-force nearest neighbour (reference for tests and the benchmark baseline).
-    pub fn nearest_brute_force(&self, q: [f32; 3], max_d2: f32) -> Option<(u32, f32)> {
+    pub fn nearest_brute_force(&self, q: [f32; 3], max_d2: f32) -> Option<MapMatch> {
         let mut best = (NONE, max_d2);
         for (i, p) in self.points.iter().enumerate() {
             let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
@@ -379,18 +547,14 @@ impl Map {
                 best = (i as u32, d2);
             }
         }
-        (best.0 != NONE).then_some(best)
+        (best.0 != NONE).then(|| self.match_of(best.0, best.1))
     }
 
     /// Same map content with another neighbour index (rebuilt).
     pub fn with_index(&self, kind: NnIndexKind) -> Map {
         let mut cfg = self.config.clone();
         cfg.nn_index = kind;
-        let mut index = NnIndex::new(&cfg);
-        for (i, p) in self.points.iter().enumerate() {
-            index.insert(i as u32, *p);
-        }
-        index.refresh(&self.points);
+        let index = self.build_index(&cfg);
         Map {
             config: cfg,
             inv_voxel: self.inv_voxel,
@@ -433,9 +597,39 @@ mod tests {
                 let q = [rng.random_range(-6.0..6.0), rng.random_range(-6.0..6.0), rng.random_range(-1.0..3.0)];
                 let a = m.nearest(q, 4.0);
                 let b = m.nearest_brute_force(q, 4.0);
-                assert_eq!(a.map(|x| x.1), b.map(|x| x.1), "{kind:?} {q:?}");
+                assert_eq!(a.map(|x| x.d2), b.map(|x| x.d2), "{kind:?} {q:?}");
+                if let (Some(a), Some(b)) = (a, b) {
+                    assert_eq!((a.point, a.normal, a.score), (b.point, b.normal, b.score), "{kind:?}");
+                }
             }
         }
+    }
+
+    #[test]
+    fn grid_approx_exact_near_and_bounded_far() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let m = random_map(NnIndexKind::GridApprox);
+        let bound = 3f32.sqrt() * MapConfig::default().nn_far_voxel_m;
+        let (mut far, mut near) = (0, 0);
+        for _ in 0..4000 {
+            let q = [rng.random_range(-7.0..7.0), rng.random_range(-7.0..7.0), rng.random_range(-2.0..4.0)];
+            let exact = m.nearest_brute_force(q, 4.0);
+            let got = m.nearest(q, 4.0);
+            match (exact, got) {
+                (Some(e), Some(g)) if e.d2 < 0.2 * 0.2 => {
+                    near += 1;
+                    assert_eq!(e.d2, g.d2, "{q:?}");
+                }
+                (Some(e), Some(g)) => {
+                    far += 1;
+                    assert!(g.d2 >= e.d2 && g.d2.sqrt() <= e.d2.sqrt() + bound + 1e-6, "{q:?}");
+                    assert_eq!(g.point, m.points()[g.index as usize]);
+                }
+                (None, g) => assert!(g.is_none()),
+                (Some(e), None) => assert!(e.d2.sqrt() + bound > 2.0, "{q:?}"),
+            }
+        }
+        assert!(far > 100 && near > 100, "{far} {near}");
     }
 
     #[test]
@@ -449,7 +643,7 @@ mod tests {
             let mut m = Map::new(&MapConfig { nn_index: kind, ..MapConfig::default() });
             m.update(&pts, &n, &s, 0);
             for q in [[1.0, 2.0, 0.05], [6.1, 6.1, -0.3], [3.3, 0.2, 0.0]] {
-                assert_eq!(m.nearest(q, 4.0).map(|x| x.1), m.nearest_brute_force(q, 4.0).map(|x| x.1), "{kind:?}");
+                assert_eq!(m.nearest(q, 4.0).map(|x| x.d2), m.nearest_brute_force(q, 4.0).map(|x| x.d2), "{kind:?}");
             }
         }
     }
@@ -465,6 +659,9 @@ mod tests {
         assert_eq!(m.normals()[0], [1.0, 0.0, 0.0], "equal score does not replace");
         m.update(&[[0.02, 0.02, 0.02]], &[[0.0, 0.0, 1.0]], &[0.9], 3);
         assert_eq!(m.normals()[0], [0.0, 0.0, 1.0]);
+        // the neighbour index answers with the replaced normal and score
+        let hit = m.nearest([0.0, 0.0, 0.0], 1.0).unwrap();
+        assert_eq!((hit.index, hit.normal, hit.score), (0, [0.0, 0.0, 1.0], 0.9));
         assert_eq!(m.points()[0], [0.01, 0.01, 0.01]);
         assert_eq!((m.first_frame()[0], m.last_frame()[0]), (0, 3));
         assert_eq!(m.len(), 1);

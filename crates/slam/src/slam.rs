@@ -49,6 +49,17 @@ pub struct StageTimings {
 }
 
 impl StageTimings {
+    /// Adds another frame's timings to these.
+    pub fn accumulate(&mut self, o: &StageTimings) {
+        self.setup_s += o.setup_s;
+        self.subsample_s += o.subsample_s;
+        self.normals_s += o.normals_s;
+        self.weights_s += o.weights_s;
+        self.icp_s += o.icp_s;
+        self.map_update_s += o.map_update_s;
+        self.loop_closure_s += o.loop_closure_s;
+    }
+
     /// Sum of all stages.
     pub fn total_s(&self) -> f64 {
         self.setup_s
@@ -696,9 +707,9 @@ pub fn register_pair<R: Rng + ?Sized>(
     let (mut inliers, mut sq) = (0usize, 0.0f64);
     for p in &src.points {
         let q = transform_point(&icp.world_from_end, *p);
-        if let Some((_, d2)) = map.nearest([q.x as f32, q.y as f32, q.z as f32], max_d2) {
+        if let Some(hit) = map.nearest([q.x as f32, q.y as f32, q.z as f32], max_d2) {
             inliers += 1;
-            sq += f64::from(d2);
+            sq += f64::from(hit.d2);
         }
     }
     Ok(PairRegistration {

@@ -37,8 +37,12 @@ pub enum ModeArg {
 /// Named PointMap parameter sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PresetArg {
-    /// Table I: 3 cm map, 12 cm frame grid, 600 samples, 100 iterations.
+    /// Table I: 3 cm map, 12 cm frame grid, 600 samples, 100 iterations, averaging of the last 5
+    /// steps (the offline runs); the default of slam and map modes.
     Paper,
+    /// Table I as the online localization node (no final averaging) with the approximate far
+    /// neighbour search; the default of localize mode.
+    Localize,
     /// The online ROS node: 6 cm map, 500 samples, 50 iterations.
     Online,
     /// The offline annotation run: 9 cm frame grid.
@@ -51,6 +55,7 @@ impl PresetArg {
     fn config(self) -> PointMapConfig {
         match self {
             PresetArg::Paper => PointMapConfig::paper(),
+            PresetArg::Localize => PointMapConfig::localize(),
             PresetArg::Online => PointMapConfig::online(),
             PresetArg::Offline => PointMapConfig::offline_annotation(),
             PresetArg::Fast => PointMapConfig::fast(),
@@ -82,9 +87,13 @@ pub struct SlamArgs {
     /// (default: the Jackal's base_link → velodyne).
     #[arg(long, default_value_t = 0.5767)]
     pub mount_height: f64,
-    /// Parameter preset.
-    #[arg(long, value_enum, default_value = "paper")]
-    pub preset: PresetArg,
+    /// Localize mode: do not build and write the map of the aligned frames (the secondary map;
+    /// saves its update time per frame).
+    #[arg(long)]
+    pub no_map: bool,
+    /// Parameter preset (default: `localize` in localize mode, `paper` otherwise).
+    #[arg(long, value_enum)]
+    pub preset: Option<PresetArg>,
     /// A TOML file with PointMap parameters (sections `preprocess`, `map`, `icp`,
     /// `loop_closure`), applied over the defaults; overrides --preset.
     #[arg(long)]
@@ -194,7 +203,9 @@ fn mount_height(session: &Session, default_m: f64) -> Result<(f64, String)> {
 fn resolve_config(a: &SlamArgs, mode: ModeArg) -> Result<PointMapConfig> {
     let mut cfg = match &a.config {
         Some(p) => foresee_io::config::load_toml::<PointMapConfig>(p)?,
-        None => a.preset.config(),
+        None => {
+            a.preset.unwrap_or(if mode == ModeArg::Localize { PresetArg::Localize } else { PresetArg::Paper }).config()
+        }
     };
     if a.no_loop_closure || mode != ModeArg::Slam {
         cfg.loop_closure.enabled = false;
@@ -239,15 +250,7 @@ struct Tally {
 
 impl Tally {
     fn add(&mut self, r: &FrameResult, dt_s: f64, path: &Path, bar: &indicatif::ProgressBar) {
-        let t = &r.timings;
-        let s = &mut self.stages;
-        s.setup_s += t.setup_s;
-        s.subsample_s += t.subsample_s;
-        s.normals_s += t.normals_s;
-        s.weights_s += t.weights_s;
-        s.icp_s += t.icp_s;
-        s.map_update_s += t.map_update_s;
-        s.loop_closure_s += t.loop_closure_s;
+        self.stages.accumulate(&r.timings);
         self.process_s += dt_s;
         if r.icp.iterations > 0 {
             self.icp_iterations += r.icp.iterations;
@@ -307,7 +310,7 @@ pub fn slam(a: SlamArgs) -> Result<()> {
     let mut reader = PlyReader::new();
     let t_all = Instant::now();
 
-    let (traj_sensor, map): (Trajectory, Map) = match mode {
+    let (traj_sensor, map): (Trajectory, Option<Map>) = match mode {
         ModeArg::Slam | ModeArg::Localize => {
             let mut pm = if mode == ModeArg::Slam {
                 // start in the odometry frame, so the trajectory is comparable without alignment
@@ -331,7 +334,7 @@ pub fn slam(a: SlamArgs) -> Result<()> {
                         .or_else(|| inputs.truth.as_ref().and_then(|t| t.at(first_stamp)))
                         .context("no initial pose: the session has no loc_pose.ply / gt_pose.ply covering the first frame; give --init x,y,yaw")?,
                 };
-                PointMap::new_localization(cfg.clone(), prior, init_base * inputs.base_from_sensor, true)?
+                PointMap::new_localization(cfg.clone(), prior, init_base * inputs.base_from_sensor, !a.no_map)?
             };
             let mut stamps = Vec::with_capacity(inputs.frames.len());
             let mut poses = Vec::with_capacity(inputs.frames.len());
@@ -355,9 +358,8 @@ pub fn slam(a: SlamArgs) -> Result<()> {
             }
             let traj = if mode == ModeArg::Slam { pm.slam_trajectory()? } else { Trajectory::new(stamps, poses)? };
             let map = match pm.into_maps() {
-                (m, _) if mode == ModeArg::Slam => m,
-                (_, Some(secondary)) => secondary,
-                (m, None) => m,
+                (m, _) if mode == ModeArg::Slam => Some(m),
+                (_, secondary) => secondary,
             };
             (traj, map)
         }
@@ -391,7 +393,7 @@ pub fn slam(a: SlamArgs) -> Result<()> {
                 }
                 bar.inc(1);
             }
-            (Trajectory::new(stamps, poses)?, builder.into_map())
+            (Trajectory::new(stamps, poses)?, Some(builder.into_map()))
         }
     };
     bar.finish_and_clear();
@@ -408,7 +410,9 @@ pub fn slam(a: SlamArgs) -> Result<()> {
     let map_ply = out_dir.join("map_update_0001.ply");
     foresee_io::poses::write_poses(&traj_ply, &traj_base)?;
     foresee_io::tum::write_tum(&traj_tum, &traj_base)?;
-    foresee_io::ply::write_cloud(&map_ply, &map.to_cloud(), PlyFormat::BinaryLittleEndian)?;
+    if let Some(map) = &map {
+        foresee_io::ply::write_cloud(&map_ply, &map.to_cloud(), PlyFormat::BinaryLittleEndian)?;
+    }
     foresee_io::config::save_toml(&out_dir.join("slam_config.toml"), &cfg)?;
 
     // accuracy against the ground truth
@@ -434,14 +438,14 @@ pub fn slam(a: SlamArgs) -> Result<()> {
             "icp_iterations_mean": tally.icp_iterations as f64 / tally.icp_frames.max(1) as f64,
             "icp_drawn_last_iteration_mean": tally.icp_drawn as f64 / tally.icp_frames.max(1) as f64,
             "icp_inliers_last_iteration_mean": tally.icp_inliers as f64 / tally.icp_frames.max(1) as f64,
-            "map_points": map.len(),
+            "map_points": map.as_ref().map(Map::len),
             "mount_height_m": inputs.base_from_sensor.translation.z,
             "stage_ms_per_frame": {
                 "setup": per(st.setup_s), "subsample": per(st.subsample_s), "normals": per(st.normals_s),
                 "weights": per(st.weights_s), "icp": per(st.icp_s), "map_update": per(st.map_update_s),
                 "loop_closure": per(st.loop_closure_s),
             },
-            "outputs": {"trajectory_ply": traj_ply, "trajectory_tum": traj_tum, "map": map_ply},
+            "outputs": {"trajectory_ply": traj_ply, "trajectory_tum": traj_tum, "map": map.as_ref().map(|_| &map_ply)},
             "ate": metrics.as_ref().map(|m| ate_json(&m.0)),
             "ate_aligned": metrics.as_ref().map(|m| ate_json(&m.1)),
             "rpe": metrics.as_ref().map(|m| rpe_json(&m.2)),
@@ -452,11 +456,11 @@ pub fn slam(a: SlamArgs) -> Result<()> {
             println!("flagged {:.6}: {}", f.stamp.as_secs_f64(), f.reasons.join(", "));
         }
         let mut line = format!(
-            "{}: {n} frames, {} flagged, {fps:.1} frames/s ({fps_wall:.1} with I/O), {} loops closed, map {} points",
+            "{}: {n} frames, {} flagged, {fps:.1} frames/s ({fps_wall:.1} with I/O), {} loops closed{}",
             format!("{mode:?}").to_lowercase(),
             tally.flagged.len(),
             tally.loops,
-            map.len()
+            map.as_ref().map_or(String::new(), |m| format!(", map {} points", m.len()))
         );
         if let Some((ate, ali, _)) = &metrics {
             line += &format!(
