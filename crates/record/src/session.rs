@@ -361,6 +361,13 @@ pub fn record_session(
         Trajectory::new(gt_stamps.clone(), poses)
             .map_err(|e| RecordError::Option { field: "duration", reason: e.to_string() })
     };
+    // the odometry frame starts at the robot's true pose of the first frame (the drift of the
+    // warm-up would otherwise offset the whole session, and SLAM, started in the odometry frame,
+    // would inherit it as a constant map-frame error)
+    if let (Some(g0), Some(o0)) = (gt_poses.first(), loc_poses.first()) {
+        let anchor = g0 * o0.inverse();
+        loc_poses.iter_mut().for_each(|p| *p = anchor * *p);
+    }
     foresee_io::poses::write_poses(&session.gt_pose_path(), &traj(gt_poses)?)?;
     foresee_io::poses::write_poses(&session.loc_pose_path(), &traj(loc_poses)?)?;
     let meta =

@@ -60,6 +60,9 @@ fn crowd_session_layout_and_stats() {
     let loc = foresee_io::poses::read_poses(&s.loc_pose_path(), None).unwrap();
     assert_eq!(gt.len(), 5);
     assert_eq!(loc.stamps(), gt.stamps());
+    // the odometry starts at the true pose, then drifts
+    let (g0, o0) = (gt.poses()[0], loc.poses()[0]);
+    assert!((g0.to_homogeneous() - o0.to_homogeneous()).norm() < 1e-9);
     let actors = foresee_record::actors::read_actors(&s.sim_dir().join("actors.csv")).unwrap();
     assert_eq!(actors.len(), 5 * summary.actors);
     let (world, solids) = foresee_record::world_file::read_world(&s.sim_dir().join("world.json")).unwrap();

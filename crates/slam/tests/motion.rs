@@ -46,11 +46,19 @@ fn motion(t: f64) -> Iso3 {
 }
 
 fn run(deskew: bool) -> (f64, f64) {
+    run_with(deskew, false)
+}
+
+/// `strip_time`: the frames lose their `time` field (an arbitrary PLY).
+fn run_with(deskew: bool, strip_time: bool) -> (f64, f64) {
     let lidar = Lidar::hdl32(1024);
     let mut cfg = PointMapConfig::default();
     cfg.icp.motion_distortion = deskew;
     let map = prior_map(&cfg, &lidar);
-    let (frames, truth) = sequence(&lidar, motion, 12, 11);
+    let (mut frames, truth) = sequence(&lidar, motion, 12, 11);
+    if strip_time {
+        frames.iter_mut().for_each(|(c, _)| c.time_s = None);
+    }
     // initial pose: the pose at the end of the first frame (H1)
     let mut pm = PointMap::new_localization(cfg, map, motion(0.1 * 1023.0 / 1024.0), false).unwrap();
     let mut r = rng(5);
@@ -58,6 +66,8 @@ fn run(deskew: bool) -> (f64, f64) {
     for (k, (cloud, stamp)) in frames.iter().enumerate() {
         let res = pm.localize(cloud, *stamp, None, &mut r).unwrap();
         assert!(!res.flags.icp_failed, "frame {k}: {:?}", res.icp.status);
+        assert_eq!(res.flags.no_per_point_time, strip_time, "frame {k}");
+        assert!(foresee_core::pose::pose_is_finite(&res.world_from_sensor));
         if k >= 3 {
             let gt = truth.at(*stamp).unwrap();
             let (dt, dr) = err(&res.world_from_sensor, &gt);
@@ -82,4 +92,14 @@ fn deskew_inside_icp_recovers_fast_motion() {
     assert!(dt < 0.01, "translation error {dt}");
     assert!(dr < 0.2f64.to_radians(), "rotation error {dr}");
     assert!(dt < 0.5 * dt_rigid, "de-skew must beat rigid ICP clearly");
+}
+
+#[test]
+fn frames_without_time_are_flagged_and_registered_rigidly() {
+    // no `time` field: no de-skew (flagged), as accurate as rigid ICP, never a NaN
+    let (dt, dr) = run_with(true, true);
+    let (dt_rigid, dr_rigid) = run(false);
+    let (dt_deskew, _) = run(true);
+    assert!(dt < 1.5 * dt_rigid + 0.005 && dr < 1.5 * dr_rigid + 0.001, "{dt} {dt_rigid} {dr} {dr_rigid}");
+    assert!(dt > 2.0 * dt_deskew, "without time the motion distortion stays: {dt} vs {dt_deskew}");
 }
