@@ -64,8 +64,11 @@ impl MapBuildConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct AnnotateConfig {
     /// PointMap localization of the session on the map (no map update; the secondary map is
-    /// the buffer of new points). Default [`PointMapConfig::offline_annotation`] (ref §8.4
-    /// step 1: 3 cm map, 9 cm frames, 600 samples, 100 iterations), loop closure off.
+    /// the buffer of new points). Default [`PointMapConfig::localize`] with the 9 cm frame grid
+    /// of the reference's annotation run (ref §8.4 step 1: 3 cm map, 9 cm frames, 600 samples,
+    /// 100 iterations), loop closure off. Unlike the reference's offline run (averaging over the
+    /// last 5 steps), no final averaging: the same ATE with a third of the ICP iterations
+    /// (`foresee/examples/loc_bench.rs`).
     pub localization: PointMapConfig,
     /// PointRay on the remaining buffer points. Default the paper (θ 0.33°, φ 0.5°, 16 slices,
     /// n_min 10; ref §8.4 step 3).
@@ -141,7 +144,8 @@ pub struct AnnotateConfig {
 
 impl Default for AnnotateConfig {
     fn default() -> Self {
-        let mut localization = PointMapConfig::offline_annotation();
+        let mut localization = PointMapConfig::localize();
+        localization.preprocess.frame_voxel_m = PointMapConfig::offline_annotation().preprocess.frame_voxel_m;
         localization.loop_closure.enabled = false;
         AnnotateConfig {
             localization,
