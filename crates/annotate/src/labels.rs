@@ -4,10 +4,8 @@
 
 use crate::AnnotateConfig;
 use foresee_core::Label;
-use foresee_morpho::{MorphoError, closing_masked};
+use foresee_morpho::{BallIndex, MorphoError, closing_masked};
 use foresee_ray::Occupancy;
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
-use rayon::prelude::*;
 
 /// A fixed generic rotation applied to the points of every k-d tree and to its queries
 /// (distances are unchanged). Maps are made of axis-aligned planes (the flattened ground at
@@ -24,41 +22,26 @@ pub(crate) fn skew(p: &[f32; 3]) -> [f32; 3] {
     [0, 1, 2].map(|r| R[r][0] * p[0] + R[r][1] * p[1] + R[r][2] * p[2])
 }
 
-/// A k-d tree answering "is any point of the set within r of q" (see [`skew`]).
-#[derive(Debug, Default)]
+/// "Is any point of the set within r of q" ([`BallIndex`]: a hash grid sized for one radius).
+#[derive(Debug)]
 pub struct Tree3 {
-    tree: Option<ImmutableKdTree<f32, 3>>,
+    index: BallIndex<3>,
 }
 
 impl Tree3 {
-    /// Indexes `points` (finite).
-    pub fn new(points: &[[f32; 3]]) -> Result<Tree3, MorphoError> {
-        if points.is_empty() {
-            return Ok(Tree3 { tree: None });
-        }
-        let skewed: Vec<[f32; 3]> = points.iter().map(skew).collect();
-        let tree = ImmutableKdTree::new_from_slice(&skewed).map_err(|e| MorphoError::Tree { reason: e.to_string() })?;
-        Ok(Tree3 { tree: Some(tree) })
+    /// Indexes `points` (finite) for queries of radius about `r`.
+    pub fn new(points: &[[f32; 3]], r: f32) -> Result<Tree3, MorphoError> {
+        Ok(Tree3 { index: BallIndex::new(points, r)? })
     }
 
     /// For every query with `active[i]` (all when `None`): is a point within `r`?
     pub fn near(&self, queries: &[[f32; 3]], active: Option<&[bool]>, r: f32) -> Vec<bool> {
-        let Some(tree) = &self.tree else { return vec![false; queries.len()] };
-        let r2 = r * r;
-        queries
-            .par_iter()
-            .enumerate()
-            .with_min_len(512)
-            .map(|(i, q)| {
-                active.is_none_or(|a| a[i])
-                    && tree.query(&skew(q)).nearest_one::<SquaredEuclidean<f32>>().execute().distance <= r2
-            })
-            .collect()
+        self.index.near(queries, active, r)
     }
 }
 
-/// The map's k-d trees, built once and shared by the sessions annotated with it.
-#[derive(Debug, Default)]
+/// The map's proximity indices, built once and shared by the sessions annotated with it.
+#[derive(Debug)]
 pub struct MapTrees {
     /// Every map point (new-point test).
     pub all: Tree3,
@@ -77,10 +60,10 @@ impl MapTrees {
             (0..points.len()).filter(|&i| f(i)).map(|i| points[i]).collect()
         };
         Ok(MapTrees {
-            all: Tree3::new(points)?,
-            permanent: Tree3::new(&pick(&|i| labels[i] == Label::Permanent))?,
-            ground: Tree3::new(&pick(&|i| labels[i] == Label::Ground))?,
-            high: Tree3::new(&pick(&|i| points[i][2].abs() >= cfg.ground_max_abs_z_m))?,
+            all: Tree3::new(points, cfg.new_point_dist_m)?,
+            permanent: Tree3::new(&pick(&|i| labels[i] == Label::Permanent), cfg.permanent_dilate_m)?,
+            ground: Tree3::new(&pick(&|i| labels[i] == Label::Ground), cfg.ground_dilate_m)?,
+            high: Tree3::new(&pick(&|i| points[i][2].abs() >= cfg.ground_max_abs_z_m), cfg.ground_clearance_m)?,
         })
     }
 }
@@ -104,7 +87,7 @@ pub fn close_over(
     let near_a = positive.near(negatives, Some(active), dilate_r);
     let remaining: Vec<[f32; 3]> =
         (0..negatives.len()).filter(|&j| active[j] && !near_a[j]).map(|j| negatives[j]).collect();
-    let lost = Tree3::new(&remaining)?.near(negatives, Some(&near_a), erode_r);
+    let lost = Tree3::new(&remaining, erode_r)?.near(negatives, Some(&near_a), erode_r);
     Ok(near_a.iter().zip(lost).map(|(&n, l)| n && !l).collect())
 }
 
@@ -130,7 +113,7 @@ pub fn close_static(map: &MapTrees, new: &[[f32; 3]], cfg: &AnnotateConfig) -> R
     let low: Vec<bool> = (0..new.len()).map(|j| rest[j] && new[j][2].abs() < zmax).collect();
     let high_new: Vec<[f32; 3]> = new.iter().filter(|p| p[2].abs() >= zmax).copied().collect();
     let blocked_map = map.high.near(new, Some(&low), cfg.ground_clearance_m);
-    let blocked_new = Tree3::new(&high_new)?.near(new, Some(&low), cfg.ground_clearance_m);
+    let blocked_new = Tree3::new(&high_new, cfg.ground_clearance_m)?.near(new, Some(&low), cfg.ground_clearance_m);
     for j in 0..new.len() {
         let flat = low[j] && !blocked_map[j] && !blocked_new[j];
         if rest[j] && ((ground[j] && new[j][2].abs() < zmax) || flat) {

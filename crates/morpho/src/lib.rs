@@ -6,10 +6,12 @@
 //!
 //! Both return masks, never copies of the points, and are deterministic for any thread count.
 
+mod ball;
 mod error;
 pub mod points;
 pub mod raster;
 
+pub use ball::BallIndex;
 pub use error::MorphoError;
 pub use points::{Selection, closing, closing_masked, dilation, erosion, opening, opening_masked, within};
 pub use raster::Raster;

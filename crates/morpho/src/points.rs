@@ -18,14 +18,13 @@
 //! reference's `sparse_point_closing`/`sparse_point_opening` exactly: closing never removes an
 //! original positive and opening never adds an original negative.
 //!
-//! Distances are tested with exact k-d tree nearest-neighbour queries (kiddo, `‖p − q‖² ≤ r²`),
-//! which answer "is any point within r" without collecting the neighbourhood; queries run in
-//! parallel with rayon and each writes only its own mask entry, so results do not depend on the
-//! thread count. Points may live in any dimension `K` (3D, or 2D + time for SOGM points).
+//! Distances are tested exactly (`‖p − q‖² ≤ r²`) by existence queries on a hash grid
+//! ([`crate::BallIndex`]), which answer "is any point within r" without collecting the
+//! neighbourhood or finding the nearest; queries run in parallel with rayon and each writes only
+//! its own mask entry, so results do not depend on the thread count. Points may live in any dimension `K` (3D, or 2D + time for SOGM points).
 
+use crate::BallIndex;
 use crate::MorphoError;
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
-use rayon::prelude::*;
 
 /// The positive set after an operator, as masks over the two inputs.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -36,33 +35,20 @@ pub struct Selection {
     pub negative: Vec<bool>,
 }
 
-/// A k-d tree answering "is any point of the set within r of q".
+/// "Is any point of the set within r of q", on a hash grid ([`BallIndex`]).
 struct Proximity<const K: usize> {
-    tree: Option<ImmutableKdTree<f32, K>>,
+    index: BallIndex<K>,
 }
 
 impl<const K: usize> Proximity<K> {
-    fn new(points: &[[f32; K]]) -> Result<Self, MorphoError> {
-        if points.is_empty() {
-            return Ok(Proximity { tree: None });
-        }
-        let tree = ImmutableKdTree::new_from_slice(points).map_err(|e| MorphoError::Tree { reason: e.to_string() })?;
-        Ok(Proximity { tree: Some(tree) })
+    /// The set `points`, for queries of radius `r`.
+    fn new(points: &[[f32; K]], r: f32) -> Result<Self, MorphoError> {
+        Ok(Proximity { index: BallIndex::new(points, r)? })
     }
 
     /// For every query with `active[i]` (all if `None`): is a point of the set within `r`?
     fn near(&self, queries: &[[f32; K]], active: Option<&[bool]>, r: f32) -> Vec<bool> {
-        let Some(tree) = &self.tree else { return vec![false; queries.len()] };
-        let r2 = r * r;
-        queries
-            .par_iter()
-            .enumerate()
-            .with_min_len(256)
-            .map(|(i, q)| {
-                active.is_none_or(|a| a[i])
-                    && tree.query(q).nearest_one::<SquaredEuclidean<f32>>().execute().distance <= r2
-            })
-            .collect()
+        self.index.near(queries, active, r)
     }
 }
 
@@ -82,7 +68,7 @@ pub fn within<const K: usize>(x: &[[f32; K]], y: &[[f32; K]], r: f32) -> Result<
     check_radius("r", r)?;
     check_points("positive", x)?;
     check_points("negative", y)?;
-    Ok(Proximity::new(y)?.near(x, None, r))
+    Ok(Proximity::new(y, r)?.near(x, None, r))
 }
 
 /// Dilation `D_r(A, B) = A ∪ N_r(B; A)` (paper §III-C).
@@ -115,9 +101,9 @@ pub fn closing<const K: usize>(
     check_points("positive", positive)?;
     check_points("negative", negative)?;
     // Negatives that stay negative after the dilation: E_rd(B, A).
-    let near_a = Proximity::new(positive)?.near(negative, None, dilate_r);
+    let near_a = Proximity::new(positive, dilate_r)?.near(negative, None, dilate_r);
     let remaining: Vec<[f32; K]> = negative.iter().zip(&near_a).filter(|(_, n)| !**n).map(|(p, _)| *p).collect();
-    let rem = Proximity::new(&remaining)?;
+    let rem = Proximity::new(&remaining, erode_r)?;
     // Erode D(A, B) = A ∪ N(B; A) by the remaining negatives.
     let a_lost = rem.near(positive, None, erode_r);
     let b_lost = rem.near(negative, Some(&near_a), erode_r);
@@ -141,9 +127,9 @@ pub fn opening<const K: usize>(
     check_points("positive", positive)?;
     check_points("negative", negative)?;
     // Positives surviving the erosion: E_re(A, B).
-    let near_b = Proximity::new(negative)?.near(positive, None, erode_r);
+    let near_b = Proximity::new(negative, erode_r)?.near(positive, None, erode_r);
     let survivors: Vec<[f32; K]> = positive.iter().zip(&near_b).filter(|(_, n)| !**n).map(|(p, _)| *p).collect();
-    let surv = Proximity::new(&survivors)?;
+    let surv = Proximity::new(&survivors, dilate_r)?;
     // Dilate the survivors over the new negatives D_re(B, A) = B ∪ N_re(A; B).
     let a_back = surv.near(positive, Some(&near_b), dilate_r);
     let b_gain = surv.near(negative, None, dilate_r);
