@@ -376,6 +376,19 @@ pub struct LoopClosureConfig {
     /// ICP iterations for loop registration (independent of `icp.max_iterations`, which may be
     /// 0 to replay given poses). Default 100 (Table I).
     pub icp_max_iterations: usize,
+    /// A candidate is skipped when an accepted edge already joins its neighbourhood (older
+    /// end within `local_map_radius_m` of path) to a frame less than this far back along the
+    /// path: an edge adds information once per pass, and every extra edge is one more chance
+    /// of a wrong one. Default 2 m (suppresses the repeats of a robot that lingers).
+    pub min_edge_separation_m: f64,
+    /// Validation: the registration is repeated from the initial guess moved by
+    /// `check_offset` (translation m along x and y, yaw rad); both must agree within
+    /// `check_agreement` (m, rad). Geometry that constrains the pose poorly (a corridor, a
+    /// partial overlap with the local map) lets ICP slide, and two starts then land apart.
+    /// Default 0.15 m, 0.02 rad / 0.01 m, 0.002 rad.
+    pub check_offset: [f64; 2],
+    /// See `check_offset`.
+    pub check_agreement: [f64; 2],
 }
 
 impl Default for LoopClosureConfig {
@@ -394,6 +407,9 @@ impl Default for LoopClosureConfig {
             loop_sigma: [0.02, 0.002],
             max_optimizer_iterations: 50,
             icp_max_iterations: 100,
+            min_edge_separation_m: 2.0,
+            check_offset: [0.15, 0.02],
+            check_agreement: [0.01, 0.002],
         }
     }
 }

@@ -58,6 +58,9 @@ pub enum LoopRejection {
     LowInlierRatio(f64),
     /// Residual too large, m.
     HighResidual(f64),
+    /// Two registrations from different starts disagree by (m, rad): the pose is poorly
+    /// constrained.
+    Ambiguous(f64, f64),
 }
 
 /// Cumulative path length along `poses`, m.
@@ -79,11 +82,20 @@ pub fn find_candidate(
     path: &[f64],
     stamps: &[Stamp],
     i: usize,
+    edges: &[LoopEdge],
     cfg: &LoopClosureConfig,
 ) -> Option<usize> {
     let pi = poses[i].translation.vector;
+    // an accepted edge from this pass into the same neighbourhood makes a candidate redundant
+    let redundant = |j: usize| {
+        edges.iter().any(|e| {
+            path[i] - path[e.newer] < cfg.min_edge_separation_m
+                && (path[e.older] - path[j]).abs() <= cfg.local_map_radius_m
+        })
+    };
     (0..i)
         .filter(|&j| path[i] - path[j] >= cfg.min_path_m && stamps[i].seconds_since(stamps[j]) >= cfg.min_elapsed_s)
+        .filter(|&j| !redundant(j))
         .map(|j| (j, (poses[j].translation.vector - pi).norm()))
         .filter(|&(_, d)| d <= cfg.search_radius_m)
         .min_by(|a, b| a.1.total_cmp(&b.1))
@@ -155,6 +167,18 @@ pub fn register_loop<R: Rng + ?Sized>(
     }
     if res.rms_pt2pl_m > cfg.max_rms_m {
         return Err(LoopRejection::HighResidual(res.rms_pt2pl_m));
+    }
+    let [dxy, dyaw] = cfg.check_offset;
+    if dxy > 0.0 || dyaw > 0.0 {
+        let nudge = Iso3::new(Vector3::new(dxy, dxy, 0.0), Vector3::new(0.0, 0.0, dyaw));
+        let second =
+            IcpInput { initial_world_from_end: poses[newer] * nudge, world_from_start: poses[newer] * nudge, ..input };
+        let res2 = icp.register(&second, &local, &icp_cfg, rng);
+        let d = res.world_from_end.inverse() * res2.world_from_end;
+        let (dt, dr) = (d.translation.vector.norm(), d.rotation.angle());
+        if res2.status != IcpStatus::Converged || dt > cfg.check_agreement[0] || dr > cfg.check_agreement[1] {
+            return Err(LoopRejection::Ambiguous(dt, dr));
+        }
     }
     Ok(LoopEdge { older, newer, older_from_newer: poses[older].inverse() * res.world_from_end, icp: res })
 }
@@ -258,7 +282,7 @@ pub fn close_loops<R: Rng + ?Sized>(
         if i < next_try {
             continue;
         }
-        let Some(j) = find_candidate(poses, &path, &stamps, i, cfg) else {
+        let Some(j) = find_candidate(poses, &path, &stamps, i, &edges, cfg) else {
             continue;
         };
         next_try = i + cfg.cooldown_frames.max(1);

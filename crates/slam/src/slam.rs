@@ -498,7 +498,7 @@ impl PointMap {
         let lc = &self.config.loop_closure;
         let path = loop_closure::path_lengths(&self.poses);
         let stamps: Vec<Stamp> = self.keyframes.iter().map(|k| k.stamp).collect();
-        let Some(j) = loop_closure::find_candidate(&self.poses, &path, &stamps, i, lc) else {
+        let Some(j) = loop_closure::find_candidate(&self.poses, &path, &stamps, i, &self.loop_edges, lc) else {
             return Ok(());
         };
         self.next_loop_try = i + lc.cooldown_frames.max(1);
@@ -523,15 +523,37 @@ impl PointMap {
         };
         self.loop_edges.push(edge);
         let corrected = loop_closure::optimize_pose_graph(&self.poses, &self.loop_edges, lc)?;
+        // the largest move of a pose: below a third of a map voxel the rebuilt map would be the
+        // same map, and rebuilding from every keyframe at every loop is quadratic in the session
+        let moved = self
+            .poses
+            .iter()
+            .zip(&corrected)
+            .map(|(a, b)| (a.translation.vector - b.translation.vector).norm())
+            .fold(0.0, f64::max);
+        if std::env::var_os("FORESEE_DEBUG_LOOPS").is_some() {
+            let cur = self.poses[j].inverse() * self.poses[i];
+            let d = cur.inverse() * edge.older_from_newer;
+            eprintln!(
+                "loop {j} -> {i}: edge correction {:.3} m {:.3} deg, inliers {:.2}, rms {:.3}; max pose move {moved:.3} m",
+                d.translation.vector.norm(),
+                d.rotation.angle().to_degrees(),
+                edge.icp.inlier_ratio(),
+                edge.icp.rms_pt2pl_m
+            );
+        }
         // move the motion state with the correction of the last frame
         let correction = corrected[i] * self.poses[i].inverse();
         if let Some(m) = self.motion.as_mut() {
             m.last_end = correction * m.last_end;
             m.last_start = correction * m.last_start;
             m.prev_end = m.prev_end.map(|(p, t)| (correction * p, t));
+            m.last_stamp_pose = correction * m.last_stamp_pose;
         }
         self.poses = corrected;
-        self.map = loop_closure::build_map(&self.keyframes, &self.poses, 0..self.keyframes.len(), &self.config.map);
+        if moved > f64::from(self.config.map.voxel_m) / 3.0 {
+            self.map = loop_closure::build_map(&self.keyframes, &self.poses, 0..self.keyframes.len(), &self.config.map);
+        }
         result.world_from_sensor = self.poses[i];
         result.world_from_end = correction * result.world_from_end;
         result.world_from_start = correction * result.world_from_start;
