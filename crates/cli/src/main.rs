@@ -3,6 +3,7 @@
 mod cmd;
 mod config;
 mod progress;
+mod report;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -50,6 +51,8 @@ enum Command {
     /// Navigation experiments in the simulator, replays and encounter metrics.
     #[command(subcommand)]
     Nav(cmd::nav::NavCommand),
+    /// Rebuild the demo's report (DIR/report/index.html and report.md) from a demo folder.
+    Report(report::ReportArgs),
     /// Show the resolved configuration.
     #[command(subcommand)]
     Config(cmd::config::ConfigCommand),
@@ -78,5 +81,6 @@ fn run(cli: Cli) -> Result<()> {
         Command::Nav(c) => cmd::nav::run(c),
         Command::Slam(a) => cmd::slam::slam(a),
         Command::Register(a) => cmd::slam::register(a),
+        Command::Report(a) => report::run(a),
     }
 }

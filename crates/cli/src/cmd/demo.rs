@@ -6,6 +6,11 @@
 //! crowd session localized on it, and a small navigation comparison (NoPreds, LinSOGM,
 //! GtSOGM; skipped with `--quick`). Annotation, training and the DeepSOGM comparison are
 //! announced as not built into the demo yet.
+//!
+//! Each stage writes its results in a folder of the output (`dataset/`, `pictures/`,
+//! `slam/`, `nav/`; `annotation/` and `sogm/` once those stages exist) as Markdown tables,
+//! JSON and pictures, and the demo ends by building the report from them
+//! (`report/index.html`, `report/report.md`: see [`crate::report`]).
 
 use crate::progress;
 use anyhow::Result;
@@ -15,7 +20,7 @@ use foresee_io::stats::{SessionStats, dataset_stats};
 use foresee_record::render::{RenderOptions, SessionView};
 use foresee_record::{RecordOptions, SessionKind, record_session};
 use foresee_sim::builtin_world;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `demo`.
@@ -76,19 +81,186 @@ fn slam_args(
     Wrap::parse_from(argv).args
 }
 
-fn nav_comparison(dir: &std::path::Path, quiet: bool) -> Result<()> {
-    use foresee_nav::experiment::ExperimentConfig;
+fn nav_comparison(dir: &Path, quiet: bool) -> Result<()> {
+    use foresee_nav::experiment::{ExperimentConfig, render_stored_trace, trace_path};
     let methods = ["NoPreds", "LinSOGM", "GtSOGM"].iter().map(|m| m.parse()).collect::<Result<Vec<_>, _>>();
-    let cfg =
-        ExperimentConfig { methods: methods.map_err(anyhow::Error::msg)?, runs: 2, ..ExperimentConfig::default() };
+    let cfg = ExperimentConfig {
+        methods: methods.map_err(anyhow::Error::msg)?,
+        runs: 2,
+        record_traces: true,
+        ..ExperimentConfig::default()
+    };
     let bar = progress::bar(quiet, (cfg.runs * cfg.methods.len()) as u64, "  navigation runs", "runs");
     let results = foresee_nav::run_experiment(&cfg, Some(dir), &|p| bar.set_position(p.done as u64))?;
     bar.finish_and_clear();
     let md = foresee_nav::report::markdown_table(&results);
     foresee_io::atomic::write_bytes_atomic(&dir.join("summary.md"), md.as_bytes())?;
+    foresee_io::atomic::write_bytes_atomic(
+        &dir.join("results.json"),
+        foresee_nav::report::results_json(&results)?.as_bytes(),
+    )?;
+    foresee_io::atomic::write_bytes_atomic(&dir.join("runs.csv"), foresee_nav::report::runs_csv(&results).as_bytes())?;
     foresee_nav::plot::write_box_plots(&results, dir)?;
+    let mut captions = serde_json::Map::new();
+    captions.insert(
+        "comp.png".into(),
+        "Safety and efficiency per method (paper Fig. 10): T_f, collision and reach rates over the runs.".into(),
+    );
+    captions.insert("comp_add.png".into(), "Additional metrics per method (paper Fig. 11).".into());
+    // a replay of run 0 of the last method (GtSOGM), when its trace was recorded
+    if let Some(&method) = cfg.methods.last() {
+        let gif = dir.join(format!("replay_{method}_run000.gif"));
+        if !gif.exists() && trace_path(dir, method, 0).exists() {
+            render_stored_trace(dir, method, 0, &gif, &foresee_nav::ReplayOptions::default())?;
+        }
+        if gif.exists() {
+            captions.insert(
+                gif.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+                format!("Replay of run 0 with {method}: the robot, its plan and the people (5× real time).").into(),
+            );
+        }
+    }
+    write_json(&dir.join("captions.json"), &serde_json::Value::Object(captions))?;
     print!("{md}");
     Ok(())
+}
+
+fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
+    foresee_io::atomic::write_bytes_atomic(path, serde_json::to_string_pretty(v)?.as_bytes())?;
+    Ok(())
+}
+
+fn pct(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".to_string(), |p| format!("{p:.1} %"))
+}
+
+/// The dataset table as Markdown (paper Tables II–III columns), with a total row.
+fn dataset_markdown(stats: &[SessionStats], total: &SessionStats) -> String {
+    use foresee_io::stats::{LabelSource, Split};
+    let mut md = String::from(
+        "| Session | Date | Split | Duration | Nf | Mpts | DynF | DynP | Labels |\n|---|---|---|---:|---:|---:|---:|---:|---|\n",
+    );
+    for (i, s) in stats.iter().chain(std::iter::once(total)).enumerate() {
+        let split = match s.split {
+            Some(Split::Train) => "train",
+            Some(Split::Val) => "val",
+            None => "-",
+        };
+        let labels = match s.labels {
+            LabelSource::Annotated => "annotated",
+            LabelSource::GroundTruth => "ground truth",
+            LabelSource::None => "-",
+        };
+        let d = s.duration_s.max(0.0).round() as u64;
+        let name = if i == stats.len() { format!("**{}**", s.session) } else { s.session.clone() };
+        md += &format!(
+            "| {name} | {} | {split} | {}:{:02}:{:02} | {} | {:.2} | {} | {} | {labels} |\n",
+            s.date.as_deref().unwrap_or("-"),
+            d / 3600,
+            (d / 60) % 60,
+            d % 60,
+            s.frames,
+            s.points as f64 / 1e6,
+            pct(s.dyn_frames_pct()),
+            pct(s.dyn_points_pct()),
+        );
+    }
+    md
+}
+
+/// Trajectory errors of a SLAM / localization output against the session's true poses.
+fn slam_summary(dataset: &Dataset, session: &str, what: &str, out: &Path) -> Result<serde_json::Value> {
+    use foresee_slam::eval;
+    let s = dataset.session(session)?;
+    let first = s.frames()?.first().map(|f| f.stamp);
+    let traj_ply = out.join("traj_slam.ply");
+    let est = foresee_io::poses::read_poses(&traj_ply, first)?;
+    let map_ply = out.join("map_update_0001.ply");
+    let map_points = foresee_io::ply::read_header(&map_ply).ok().and_then(|h| h.element("vertex").map(|e| e.count));
+    let mut v = serde_json::json!({
+        "stage": what, "session": session, "poses": est.len(), "map_points": map_points,
+        "trajectory": traj_ply, "map": map_ply,
+    });
+    if s.gt_pose_path().exists() {
+        let gt = foresee_io::poses::read_poses(&s.gt_pose_path(), first)?;
+        let pairs = eval::associate(&est, &gt);
+        let (a, b) = (eval::ate(&pairs), eval::ate_aligned(&pairs));
+        v["ate_rmse_m"] = a.rmse_m.into();
+        v["ate_rot_rmse_deg"] = a.rot_rmse_deg.into();
+        v["ate_aligned_rmse_m"] = b.rmse_m.into();
+        v["ate_aligned_rot_rmse_deg"] = b.rot_rmse_deg.into();
+        v["ate_max_m"] = a.max_m.into();
+    }
+    Ok(v)
+}
+
+fn slam_markdown(rows: &[serde_json::Value]) -> String {
+    let mut md = String::from(
+        "| Stage | Session | Poses | Map points | ATE (cm) | ATE rot (°) | ATE aligned (cm) | ATE max (cm) |\n|---|---|---:|---:|---:|---:|---:|---:|\n",
+    );
+    let num = |v: &serde_json::Value, k: &str, scale: f64, d: usize| {
+        v.get(k).and_then(serde_json::Value::as_f64).map_or_else(|| "-".into(), |x| format!("{:.d$}", x * scale))
+    };
+    for r in rows {
+        md += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            r["stage"].as_str().unwrap_or("-"),
+            r["session"].as_str().unwrap_or("-"),
+            r["poses"],
+            r.get("map_points").filter(|m| !m.is_null()).map_or_else(|| "-".into(), ToString::to_string),
+            num(r, "ate_rmse_m", 100.0, 2),
+            num(r, "ate_rot_rmse_deg", 1.0, 3),
+            num(r, "ate_aligned_rmse_m", 100.0, 2),
+            num(r, "ate_max_m", 100.0, 2),
+        );
+    }
+    md
+}
+
+/// A top view of the map's points, labelled ground (grey) / permanent (blue) by the map's
+/// `classif` field, or by height (z < 0.15 m: ground) when it has none, with trajectories.
+fn draw_map(map_ply: &Path, trajectories: &[(PathBuf, foresee_viz::Rgb)], out: &Path) -> Result<bool> {
+    use foresee_core::Label;
+    use foresee_viz::{Canvas, Rgb, View, color::label_color};
+    let cloud = foresee_io::ply::read_cloud(map_ply)?;
+    let n = cloud.x.len();
+    if n == 0 {
+        return Ok(false);
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for i in 0..n {
+        let (x, y) = (f64::from(cloud.x[i]), f64::from(cloud.y[i]));
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    let mut c = Canvas::new(View::fit(x0, x1, y0, y1, 1.0, 900), Rgb::WHITE);
+    let label = |i: usize| -> Label {
+        match &cloud.label {
+            Some(l) => l[i],
+            None if cloud.z[i] < 0.15 => Label::Ground,
+            None => Label::Permanent,
+        }
+    };
+    // ground first, then everything standing on it
+    for pass in [true, false] {
+        for i in 0..n {
+            let l = label(i);
+            if (l == Label::Ground) == pass {
+                // a lighter grey than label_color's for the floor, so that the walls stand out
+                let color = if l == Label::Ground { Rgb([205, 205, 205]) } else { label_color(l as u8) };
+                c.point(f64::from(cloud.x[i]), f64::from(cloud.y[i]), 1, color);
+            }
+        }
+    }
+    for (path, color) in trajectories {
+        if let Ok(t) = foresee_io::poses::read_poses(path, None) {
+            let p: Vec<(f64, f64)> = t.poses().iter().map(|p| (p.translation.x, p.translation.y)).collect();
+            for w in p.windows(2) {
+                c.line(w[0], w[1], 2.0, *color);
+            }
+        }
+    }
+    foresee_viz::save_png(out, &c)?;
+    Ok(true)
 }
 
 /// Runs the demo.
@@ -128,20 +300,25 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let total = SessionStats::total(&stats);
     let table = super::dataset::format_table(&stats, &total);
     print!("{table}");
-    let report = a.out.join("report");
-    foresee_io::atomic::write_bytes_atomic(&report.join("dataset.txt"), table.as_bytes())?;
+    let dataset_dir = a.out.join("dataset");
+    foresee_io::atomic::write_bytes_atomic(&dataset_dir.join("dataset.txt"), table.as_bytes())?;
+    // the text table also next to the report, where earlier versions of the demo wrote it
+    foresee_io::atomic::write_bytes_atomic(&a.out.join("report").join("dataset.txt"), table.as_bytes())?;
+    foresee_io::atomic::write_bytes_atomic(&dataset_dir.join("table.md"), dataset_markdown(&stats, &total).as_bytes())?;
+    write_json(&dataset_dir.join("stats.json"), &serde_json::json!({ "sessions": stats, "total": total }))?;
 
     println!("[3/6] pictures");
+    let pictures = a.out.join("pictures");
     if let Some(name) = crowd_names.first() {
         let session = dataset.session(name)?;
         let view = SessionView::load(&session, RenderOptions::default())?;
         let mut reader = foresee_io::ply::PlyReader::new();
-        let png = report.join(format!("{name}_top.png"));
+        let png = pictures.join(format!("{name}_top.png"));
         if !png.exists() {
             let idx = view.frames().len() / 2;
             foresee_viz::save_png(&png, &view.draw(idx, &mut reader)?)?;
         }
-        let gif = report.join(format!("{name}_top.gif"));
+        let gif = pictures.join(format!("{name}_top.gif"));
         if !gif.exists() {
             let idx = view.span(0.0, 5.0, 2)?;
             let bar = progress::bar(a.quiet, idx.len() as u64, "  drawing", "frames");
@@ -154,6 +331,12 @@ pub fn run(a: DemoArgs) -> Result<()> {
             foresee_viz::save_gif(&gif, &frames, 20)?;
         }
         println!("  {}\n  {}", png.display(), gif.display());
+        let captions = serde_json::json!({
+            format!("{name}_top.png"): format!("Crowd session {name}, middle frame: walls (blue), furniture, \
+                people with their tracks, the robot and its lidar points coloured by true label."),
+            format!("{name}_top.gif"): format!("Crowd session {name}, the first 5 s (5 frames/s)."),
+        });
+        write_json(&pictures.join("captions.json"), &captions)?;
     }
 
     println!("[4/6] PointMap: SLAM with loop closure on the mapping session, then localization of a crowd session");
@@ -165,14 +348,33 @@ pub fn run(a: DemoArgs) -> Result<()> {
     } else {
         println!("  {} exists, skipped", map_ply.display());
     }
+    let slam_dir = a.out.join("slam");
+    let mut rows = vec![slam_summary(&dataset, &mapping, "SLAM (mapping session)", &map_dir)?];
+    let mut trajectories = vec![(map_dir.join("traj_slam.ply"), foresee_viz::Rgb::GREEN)];
     if let Some(name) = crowd_names.first() {
         let loc_dir = dataset.session(name)?.annotation_dir().join("demo_localization");
         if !loc_dir.join("traj_localize.ply").exists() && !loc_dir.join("traj_slam.ply").exists() {
-            super::slam::slam(slam_args(&root, name, Some(map_ply.clone()), loc_dir, a.quiet))?;
+            super::slam::slam(slam_args(&root, name, Some(map_ply.clone()), loc_dir.clone(), a.quiet))?;
         } else {
             println!("  localization of {name} exists, skipped");
         }
+        if loc_dir.join("traj_slam.ply").exists() {
+            rows.push(slam_summary(&dataset, name, "Localization (crowd session)", &loc_dir)?);
+            trajectories.push((loc_dir.join("traj_slam.ply"), foresee_viz::Rgb::PERSON));
+        }
     }
+    write_json(&slam_dir.join("summary.json"), &serde_json::Value::Array(rows.clone()))?;
+    foresee_io::atomic::write_bytes_atomic(&slam_dir.join("summary.md"), slam_markdown(&rows).as_bytes())?;
+    let top = slam_dir.join("map_top.png");
+    if !top.exists() && draw_map(&map_ply, &trajectories, &top)? {
+        println!("  {}", top.display());
+    }
+    write_json(
+        &slam_dir.join("captions.json"),
+        &serde_json::json!({ "map_top.png": "Top view of the PointMap map of the mapping session: points labelled \
+            ground (grey) and permanent (blue; by the map's classif field, else by height), the mapping \
+            trajectory (green) and the localized crowd session (red)." }),
+    )?;
     println!("[5/6] automatic annotation, SOGM training and evaluation: not in the demo yet (issues 5, 6, 8)");
     println!("[6/6] navigation comparison in the Atrium (NoPreds, LinSOGM, GtSOGM)");
     if a.quick {
@@ -180,6 +382,14 @@ pub fn run(a: DemoArgs) -> Result<()> {
     } else {
         nav_comparison(&a.out.join("nav"), a.quiet)?;
     }
-    println!("demo finished in {:.0} s; outputs in {}", start.elapsed().as_secs_f64(), a.out.display());
+    let wall_s = start.elapsed().as_secs_f64();
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    write_json(
+        &a.out.join("run.json"),
+        &serde_json::json!({ "mode": if a.quick { "quick" } else { "full" }, "wall_s": wall_s, "cores": cores }),
+    )?;
+    println!("demo finished in {wall_s:.0} s; outputs in {}", a.out.display());
+    let report = crate::report::write_report(&a.out)?;
+    println!("report: {}", report.html.display());
     Ok(())
 }
