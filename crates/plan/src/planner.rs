@@ -43,6 +43,14 @@ pub struct CycleConfig {
     pub control_period_s: f64,
     /// A warm-started band is dropped if the local goal moved farther than this, m. Default 1.0.
     pub goal_reinit_m: f64,
+    /// A warm-started band is dropped (and the class re-seeded from the global path) if its
+    /// length exceeds this factor times the straight start–goal distance plus
+    /// `detour_slack_m`. Without it a band that has folded into loops around point
+    /// obstacles is warm-started for ever (TEB's `delete_detours_backwards` plays this
+    /// role). Default 2.0.
+    pub max_detour_factor: f64,
+    /// Slack of the detour test, m. Default 1.0.
+    pub detour_slack_m: f64,
 }
 
 impl Default for CycleConfig {
@@ -55,6 +63,8 @@ impl Default for CycleConfig {
             feasibility_check_poses: 2,
             control_period_s: 0.1,
             goal_reinit_m: 1.0,
+            max_detour_factor: 2.0,
+            detour_slack_m: 1.0,
         }
     }
 }
@@ -228,6 +238,9 @@ impl LocalPlanner {
                 continue;
             }
             band.warm_start(robot, goal, &cfg.teb);
+            if is_detour(&band, &cfg.cycle) {
+                continue;
+            }
             let sig = winding_signature(&polyline(&band), seeds);
             if kept.len() < cfg.homotopy.max_classes && !signatures.iter().any(|s| same_class(s, &sig)) {
                 signatures.push(sig);
@@ -330,6 +343,13 @@ fn saturate(cmd: VelocityCommand, c: &TebConfig) -> VelocityCommand {
     }
 }
 
+/// The band is much longer than the straight line from its start to its goal.
+fn is_detour(band: &Band, cfg: &CycleConfig) -> bool {
+    let (Some(first), Some(last)) = (band.poses.first(), band.poses.last()) else { return false };
+    let length: f64 = band.poses.windows(2).map(|w| w[0].distance(&w[1])).sum();
+    length > cfg.max_detour_factor * first.distance(last) + cfg.detour_slack_m
+}
+
 fn polyline(band: &Band) -> Vec<[f64; 2]> {
     band.poses.iter().map(Pose2::xy).collect()
 }
@@ -366,4 +386,29 @@ fn local_goal(robot: Pose2, path: &[[f64; 2]], cfg: &CycleConfig) -> (Pose2, Vec
         via.push(prev);
     }
     (Pose2::new(prev[0], prev[1], heading), via)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn looping_bands_count_as_detours() {
+        let cfg = CycleConfig::default();
+        let straight = Band::from_polyline(Pose2::default(), &[[3.0, 0.0]], &TebConfig::default());
+        assert!(!is_detour(&straight, &cfg));
+        // Around a person 1 m aside: a homotopy detour, kept.
+        let around = Band::from_polyline(Pose2::default(), &[[1.5, 1.0], [3.0, 0.0]], &TebConfig::default());
+        assert!(!is_detour(&around, &cfg));
+        // A loop of 2 m radius on the way: dropped.
+        let mut lp: Vec<[f64; 2]> = (0..=24)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 24.0;
+                [1.0 + 2.0 * a.sin(), 2.0 - 2.0 * a.cos()]
+            })
+            .collect();
+        lp.push([3.0, 0.0]);
+        let looping = Band::from_polyline(Pose2::default(), &lp, &TebConfig::default());
+        assert!(is_detour(&looping, &cfg));
+    }
 }
