@@ -87,10 +87,11 @@ fn band_velocities_respect_the_limits() {
             let dt = w[1].t_s - w[0].t_s;
             let v = w[0].pose.distance(&w[1].pose) / dt;
             let omega = foresee_plan::normalize_angle(w[1].pose.theta - w[0].pose.theta).abs() / dt;
-            assert!(v <= c.max_vel_x * 1.1, "segment speed {v}");
-            // TEB limits are soft penalties (weights 2 and 1): allow a small overshoot inside the band;
-            // the command itself is clamped exactly (checked above).
-            assert!(omega <= c.max_vel_theta * 1.25, "segment yaw rate {omega}");
+            // TEB limits are soft penalties (weights 2 and 1, against time optimality 1.5):
+            // allow an overshoot inside the band; the command itself is clamped exactly
+            // (checked above).
+            assert!(v <= c.max_vel_x * 1.2, "segment speed {v}");
+            assert!(omega <= c.max_vel_theta * 1.3, "segment yaw rate {omega}");
         }
     }
 }
@@ -185,4 +186,40 @@ fn no_preds_baseline_avoids_point_obstacles() {
         min_clear = min_clear.min(clear);
     }
     assert!(min_clear > 0.35, "robot came within {min_clear} m of an obstacle point");
+}
+
+/// A goal behind or beside the robot in free space: the robot turns towards it instead
+/// of backing up (penalised by `weight_kinematics_forward_drive`); at most it creeps back a
+/// little while turning on the spot. The yaml's weight 2 backed up at up to 0.5 m/s.
+#[test]
+fn free_space_goal_behind_or_beside_is_reached_without_reversing() {
+    for teb in [TebConfig::default(), TebConfig::no_preds()] {
+        for heading in [std::f64::consts::FRAC_PI_2, 2.0, std::f64::consts::PI] {
+            let mut p = planner(PlannerConfig { teb: teb.clone(), ..PlannerConfig::default() });
+            let path = straight_path(8.0);
+            let mut robot = Pose2::new(0.0, 0.0, heading);
+            let mut vel = VelocityCommand::STOP;
+            let (mut slowest, mut backwards_m) = (f64::INFINITY, 0.0);
+            for k in 0..80 {
+                let input = PlanInput {
+                    now: Stamp::from_secs_f64(k as f64 * 0.1),
+                    robot,
+                    velocity: vel,
+                    global_path: &path,
+                    risk: None,
+                    obstacles: &[],
+                    costmap: None,
+                };
+                vel = p.plan(&input).unwrap().command;
+                slowest = slowest.min(vel.v_mps);
+                backwards_m += (-vel.v_mps).max(0.0) * 0.1;
+                robot.x += vel.v_mps * robot.theta.cos() * 0.1;
+                robot.y += vel.v_mps * robot.theta.sin() * 0.1;
+                robot.theta = foresee_plan::normalize_angle(robot.theta + vel.omega_radps * 0.1);
+            }
+            assert!(slowest > -0.2, "heading {heading}: reversed at {slowest} m/s");
+            assert!(backwards_m < 0.25, "heading {heading}: {backwards_m} m backwards");
+            assert!(robot.x > 2.5, "heading {heading}: only reached x = {}", robot.x);
+        }
+    }
 }

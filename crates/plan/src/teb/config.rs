@@ -1,6 +1,8 @@
 //! TEB parameters. `Default` is the DeepSOGM configuration of the original
-//! (`Crystal_Ball_Nav/.../teb_params_sogm.yaml`, reference slam-ray-teb.md §4.3–4.4);
-//! [`TebConfig::no_preds`] is the NoPreds baseline (`teb_params_normal.yaml`).
+//! (`Crystal_Ball_Nav/.../teb_params_sogm.yaml`, reference slam-ray-teb.md §4.3–4.4)
+//! except for two weights tuned in closed loop (forward drive 35 instead of 2, time
+//! optimality 1.5 instead of 0.8: see the fields); [`TebConfig::no_preds`] is the NoPreds
+//! baseline (`teb_params_normal.yaml`).
 
 use serde::{Deserialize, Serialize};
 
@@ -62,9 +64,18 @@ pub struct TebConfig {
     pub weight_acc_lim_theta: f64,
     /// Weight of the non-holonomic constraint. Default 1000 (`weight_kinematics_nh`).
     pub weight_kinematics_nh: f64,
-    /// Weight of the forward-drive preference. Default 2 (`weight_kinematics_forward_drive`).
+    /// Weight of the forward-drive preference (χ² = w · (backward displacement per
+    /// segment)²). Default 35. The sogm yaml's `weight_kinematics_forward_drive` is 2, with
+    /// which backing up 0.15 m costs 0.05, less than one pose in faint risk: the robot
+    /// reversed 18–36 % of the time and backed out of every turn towards a goal behind it
+    /// (the original ran TEB's car-like edges, `min_turning_radius` 0.4, which have no
+    /// forward-drive term). Backing up stays possible when a person comes at the robot.
     pub weight_kinematics_forward_drive: f64,
-    /// Weight of time optimality. Default 0.8 (`weight_optimaltime`).
+    /// Weight of time optimality. Default 1.5. The sogm yaml's `weight_optimaltime` is 0.8:
+    /// with auto-resized intervals of 0.3 s a second of waiting then costs 0.24, less than
+    /// one pose at risk 0.2 (χ² = 2·1.4³·r² = 0.22), and as poses past the 4 s horizon see
+    /// no dynamic risk, the band kept postponing every crossing: the robot waited for the
+    /// crowd to clear (T_f 2.3 × IgnoreDyn's in the Atrium).
     pub weight_optimaltime: f64,
     /// Weight of the shortest path. Default 0.4 (`weight_shortest_path`).
     pub weight_shortest_path: f64,
@@ -88,6 +99,10 @@ pub struct TebConfig {
     /// How pose times map onto SRM layers. Default `interpolate` (the original:
     /// `original_nearest`, nearest layer with a one-layer offset).
     pub risk_time_lookup: TimeLookup,
+    /// Poses timed past the last SRM layer see the last layer's dynamic risk (`true`) or
+    /// none (`false`, paper §V-A: "if a pose time is too far in the future, it ignores the
+    /// dynamic risk"). Default false.
+    pub hold_last_risk_layer: bool,
     /// Outer iterations (resize + rebuild). Default 4 (`no_outer_iterations`).
     pub outer_iterations: usize,
     /// LM iterations per outer iteration. Default 5 (`no_inner_iterations`).
@@ -119,8 +134,8 @@ impl Default for TebConfig {
             weight_acc_lim_x: 1.0,
             weight_acc_lim_theta: 1.0,
             weight_kinematics_nh: 1000.0,
-            weight_kinematics_forward_drive: 2.0,
-            weight_optimaltime: 0.8,
+            weight_kinematics_forward_drive: 35.0,
+            weight_optimaltime: 1.5,
             weight_shortest_path: 0.4,
             weight_viapoint: 1.0,
             weight_obstacle: 0.0,
@@ -131,6 +146,7 @@ impl Default for TebConfig {
             dynamic_information: 2.0,
             risk_first_pose: 2,
             risk_time_lookup: TimeLookup::Interpolate,
+            hold_last_risk_layer: false,
             outer_iterations: 4,
             inner_iterations: 5,
             linear_solver: LinearSolver::Banded,
@@ -140,12 +156,16 @@ impl Default for TebConfig {
 
 impl TebConfig {
     /// The NoPreds baseline: point obstacles from the lidar frame with the regular TEB
-    /// obstacle weights (50 / 0.2, `teb_params_normal.yaml`), no risk terms.
+    /// obstacle weights (50 / 0.2, `teb_params_normal.yaml`), no risk terms. The minimal
+    /// obstacle distance is 0.2 m from the footprint (0.55 m from the robot's centre): the
+    /// normal yaml's value is not in the reference, the sogm yaml has 0.1 and upstream TEB
+    /// 0.5. With 0.5, every lidar point of a person within 1.05 m of the robot's centre
+    /// pushed the band at weight 50, which in a Flow2 crowd is most of the time.
     pub fn no_preds() -> Self {
         TebConfig {
             weight_obstacle: 50.0,
             weight_inflation: 0.2,
-            min_obstacle_dist_m: 0.5,
+            min_obstacle_dist_m: 0.2,
             weight_static_risk: 0.0,
             weight_dynamic_risk: 0.0,
             ..Self::default()

@@ -173,12 +173,15 @@ pub(crate) fn build_edges(band: &Band, p: &TebProblem<'_>, edges: &mut Vec<Edge>
     }
     if let Some(risk) = &p.risk {
         let times = band.times();
+        let layers = risk.map.dynamic_layers();
+        let last_s =
+            if c.hold_last_risk_layer && layers > 0 { risk.map.dynamic_time_s(layers - 1) } else { f64::INFINITY };
         for (i, &t_s) in times.iter().enumerate().take(n - 1).skip(c.risk_first_pose.max(1)) {
             if c.weight_static_risk > 0.0 {
                 edges.push(Edge::StaticRisk(i));
             }
             if c.weight_dynamic_risk > 0.0 {
-                edges.push(Edge::DynamicRisk(i, risk.age_s + t_s));
+                edges.push(Edge::DynamicRisk(i, (risk.age_s + t_s).min(last_s)));
             }
         }
     }
@@ -203,4 +206,56 @@ fn nearest_obstacles(band: &Band, i: usize, p: &TebProblem<'_>, edges: &mut Vec<
         best.truncate(c.obstacles_per_pose);
     }
     edges.extend(best.into_iter().map(|(_, k)| Edge::Obstacle(i, p.obstacles[k])));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::teb::optimize::RiskContext;
+    use crate::{Pose2, TebConfig, VelocityCommand};
+    use foresee_core::Stamp;
+    use foresee_risk::RiskMap;
+
+    fn dynamic_times(hold: bool) -> Vec<f64> {
+        let map = RiskMap {
+            stamp: Stamp(0),
+            h: 4,
+            w: 4,
+            cell_m: 1.0,
+            origin_xy: [-2.0, -2.0],
+            dt_s: 0.1,
+            dyn_t0_s: 0.1,
+            data: vec![0.0; 41 * 16],
+        };
+        let config = TebConfig { hold_last_risk_layer: hold, ..TebConfig::default() };
+        // 11 poses 1 s apart: most of them past the 4 s horizon.
+        let band = Band { poses: (0..=10).map(|i| Pose2::new(0.1 * i as f64, 0.0, 0.0)).collect(), dts: vec![1.0; 10] };
+        let problem = TebProblem {
+            config: &config,
+            start_velocity: VelocityCommand::STOP,
+            via_points: &[],
+            obstacles: &[],
+            risk: Some(RiskContext { map: &map, age_s: 0.25 }),
+        };
+        let mut edges = Vec::new();
+        build_edges(&band, &problem, &mut edges);
+        edges
+            .iter()
+            .filter_map(|e| match e {
+                Edge::DynamicRisk(_, t) => Some(*t),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn poses_past_the_horizon_can_hold_the_last_layer() {
+        let ignore = dynamic_times(false);
+        assert_eq!(ignore.first().copied(), Some(2.25));
+        assert_eq!(ignore.last().copied(), Some(9.25));
+        let hold = dynamic_times(true);
+        assert_eq!(hold.len(), ignore.len());
+        assert!(hold.iter().all(|&t| t <= 4.0 + 1e-12), "{hold:?}");
+        assert_eq!(hold.iter().filter(|&&t| (t - 4.0).abs() < 1e-12).count(), 6);
+    }
 }
