@@ -1,7 +1,10 @@
 //! A small experiment: methods × runs in a world, resumable in a directory, with the
 //! Markdown table, CSVs, JSON and box plots written there.
 //!
-//! `cargo run --release -p foresee-nav --example nav_experiment -- <dir> [runs] [methods] [world] [density]`
+//! `cargo run --release -p foresee-nav --example nav_experiment -- <dir> [runs] [methods] [world] [density] [nav.json] [threads]`
+//!
+//! `nav.json` (optional, `-` for none) holds a partial [`foresee_nav::NavConfig`] in JSON
+//! (missing fields keep their defaults), e.g. `{"planner": {"teb": {"weight_optimaltime": 2}}}`.
 
 use foresee_nav::experiment::ExperimentConfig;
 use foresee_nav::{Method, plot, report, run_experiment};
@@ -19,6 +22,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect::<Result<Vec<Method>, _>>()?,
         world: arg(3, "atrium"),
         density_per_m2: arg(4, "0.14").parse()?,
+        nav: match arg(5, "-").as_str() {
+            "-" => foresee_nav::NavConfig::default(),
+            path => serde_json::from_str(&std::fs::read_to_string(path)?)?,
+        },
+        threads: arg(6, "0").parse()?,
         ..ExperimentConfig::default()
     };
     let start = std::time::Instant::now();

@@ -301,7 +301,8 @@ pub fn run_navigation(
     let tour_m = global.tour_length(start, &goals)?;
     let timeout_s = (cfg.timeout_factor * tour_m / cfg.planner.teb.max_vel_x).max(cfg.timeout_min_s);
     let first_path = global.path(start, goals[0], 0)?;
-    let planner = LocalPlanner::new(setup.method.planner_config(&cfg.planner)).map_err(NavError::Planner)?;
+    let planner =
+        LocalPlanner::new(setup.method.planner_config(&cfg.planner, &cfg.no_preds_teb)).map_err(NavError::Planner)?;
     let mut srm =
         SrmComputer::new(setup.method.srm_config(&cfg.srm)).map_err(|source| NavError::Risk { frame: 0, source })?;
     let trace = setup.record_trace.then(|| RunTrace {

@@ -96,6 +96,10 @@ pub struct NavConfig {
     pub obstacle_points: ObstaclePointsConfig,
     /// Local planner for the SOGM methods (TEB with risk edges, `teb_params_sogm.yaml`).
     pub planner: PlannerConfig,
+    /// The band parameters of the NoPreds baseline (TEB with the lidar frame's point
+    /// obstacles, no risk edges; [`TebConfig::no_preds`]). Its cycle and homotopy
+    /// parameters are those of `planner`.
+    pub no_preds_teb: TebConfig,
     /// SOGM → SRM conversion (paper §V-A). The ablation methods change `power` or
     /// `time_diffusion`.
     pub srm: SrmConfig,
@@ -138,6 +142,7 @@ impl Default for NavConfig {
             prediction: PredictionConfig::default(),
             obstacle_points: ObstaclePointsConfig::default(),
             planner,
+            no_preds_teb: TebConfig::no_preds(),
             srm: SrmConfig::paper(),
             control_period_s: 0.1,
             control_phase_s: 0.05,
@@ -234,17 +239,13 @@ impl Method {
         c
     }
 
-    /// The planner configuration of this method: NoPreds uses the regular TEB obstacle
-    /// weights and no risk edges (`teb_params_normal.yaml`), the others the SOGM ones.
-    pub fn planner_config(&self, base: &PlannerConfig) -> PlannerConfig {
+    /// The planner configuration of this method: NoPreds uses `no_preds` (the regular TEB
+    /// obstacle weights and no risk edges, `teb_params_normal.yaml`), the others `base`
+    /// (the SOGM weights).
+    pub fn planner_config(&self, base: &PlannerConfig, no_preds: &TebConfig) -> PlannerConfig {
         let mut c = base.clone();
         if self.source == Source::NoPreds {
-            c.teb = TebConfig {
-                linear_solver: base.teb.linear_solver,
-                outer_iterations: base.teb.outer_iterations,
-                inner_iterations: base.teb.inner_iterations,
-                ..TebConfig::no_preds()
-            };
+            c.teb = no_preds.clone();
         }
         c
     }

@@ -28,6 +28,25 @@ fn lin_sogm_run_reaches_its_goal() {
     assert!(std::fs::read(&gif).unwrap().starts_with(b"GIF89a"));
 }
 
+/// NoPreds (plain TEB on the lidar frame's points) in a crowd of about ten people, there
+/// and back across the room: it finishes in time without reversing much.
+#[test]
+fn no_preds_run_in_a_small_crowd_reaches_its_goal() {
+    let world = common::small_world("[[10.5, 4.0], [1.5, 4.0]]");
+    let mut nav = common::sparse_config();
+    nav.sim.crowd.density_per_m2 = 0.1;
+    for seed in [1, 2] {
+        let (out, _) = run_one(&world, &nav, "NoPreds".parse().unwrap(), seed, None, false).unwrap();
+        let m = &out.metrics;
+        assert!(m.reached_goal, "seed {seed}: {out:?}");
+        // 18 m at up to 1.1 m/s (16 s) plus two U-turns, among ten people in 96 m²:
+        // 50–52 s (the timeout is 60 s).
+        assert!(m.time_to_finish_s < 57.0, "seed {seed}: T_f {}", m.time_to_finish_s);
+        assert!(m.backwards_pct < 10.0, "seed {seed}: %B {}", m.backwards_pct);
+        assert!(m.collision_pct < 3.0, "seed {seed}: %C {}", m.collision_pct);
+    }
+}
+
 #[test]
 fn experiment_is_deterministic_and_resumable() {
     let cfg = |threads| ExperimentConfig {
