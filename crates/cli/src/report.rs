@@ -15,8 +15,10 @@
 //!
 //! In each folder, every top-level `*.md` file (sorted by name) is included as Markdown
 //! (tables, headings, lists, paragraphs, code) and every `*.png` / `*.gif` as a picture,
-//! captioned from `captions.json` (`{"file.png": "caption"}`) when present. A folder that
-//! is missing or holds neither is reported as "not run". `DIR/run.json` (written by the
+//! captioned from `captions.json` (`{"file.png": "caption"}`) when present. A folder with
+//! pictures or JSON but no Markdown gets its `*.json` summaries as tables (objects as
+//! key/value rows, nested keys flattened `a.b`, arrays of objects as tables). A folder that
+//! is missing or holds none of these is reported as "not run". `DIR/run.json` (written by the
 //! demo: mode, wall time) adds a line to the header.
 //!
 //! Both files are generated from one Markdown text; the HTML is that text converted by a
@@ -187,7 +189,25 @@ fn build(dir: &Path) -> Result<(String, BTreeMap<String, Picture>, usize)> {
     for (i, s) in SECTIONS.iter().enumerate() {
         let folder = dir.join(s.folder);
         let files = sorted_files(&folder);
-        let texts: Vec<&PathBuf> = files.iter().filter(|p| p.extension().is_some_and(|e| e == "md")).collect();
+        let mut texts = Vec::new();
+        for t in files.iter().filter(|p| p.extension().is_some_and(|e| e == "md")) {
+            let text = std::fs::read_to_string(t).with_context(|| format!("reading {}", t.display()))?;
+            texts.push(demote_headings(text.trim_end(), 2));
+        }
+        if texts.is_empty() {
+            // a stage that wrote JSON only: its summaries as tables
+            for t in files.iter().filter(|p| p.extension().is_some_and(|e| e == "json")) {
+                if t.file_name().is_some_and(|n| n == "captions.json") {
+                    continue;
+                }
+                let text = std::fs::read_to_string(t).with_context(|| format!("reading {}", t.display()))?;
+                let name = t.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                match serde_json::from_str::<serde_json::Value>(&text) {
+                    Ok(v) => texts.push(json_markdown(&name, &v)),
+                    Err(e) => texts.push(format!("`{name}`: not valid JSON ({e})")),
+                }
+            }
+        }
         let mut images: Vec<&PathBuf> = files.iter().filter(|p| mime_of(p).is_some()).collect();
         // still pictures before animations, then by name
         images.sort_by_key(|p| (mime_of(p) == Some("image/gif"), p.to_path_buf()));
@@ -209,8 +229,7 @@ fn build(dir: &Path) -> Result<(String, BTreeMap<String, Picture>, usize)> {
             plural(images.len(), "picture")
         );
         for t in texts {
-            let text = std::fs::read_to_string(t).with_context(|| format!("reading {}", t.display()))?;
-            body.push_str(&demote_headings(text.trim_end(), 2));
+            body.push_str(&t);
             body.push_str("\n\n");
         }
         let captions = read_captions(&folder);
@@ -228,6 +247,100 @@ fn build(dir: &Path) -> Result<(String, BTreeMap<String, Picture>, usize)> {
     md.push('\n');
     md.push_str(&body);
     Ok((md, pictures, run))
+}
+
+/// A JSON value as one table cell.
+fn json_cell(v: &serde_json::Value) -> String {
+    use serde_json::Value;
+    let text = match v {
+        Value::Null => "-".to_string(),
+        Value::Bool(b) => b.to_string(),
+        Value::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => i.to_string(),
+            (None, Some(f)) if f != 0.0 && (f.abs() >= 1e5 || f.abs() < 1e-3) => format!("{f:.3e}"),
+            (None, Some(f)) => format!("{f:.4}").trim_end_matches('0').trim_end_matches('.').to_string(),
+            _ => n.to_string(),
+        },
+        Value::String(s) => s.clone(),
+        Value::Array(a) if a.iter().all(|x| !x.is_object() && !x.is_array()) => {
+            let mut items: Vec<String> = a.iter().take(12).map(json_cell).collect();
+            if a.len() > 12 {
+                items.push(format!("… ({} in all)", a.len()));
+            }
+            items.join(", ")
+        }
+        other => {
+            let t = other.to_string();
+            if t.chars().count() > 80 { format!("{}…", t.chars().take(80).collect::<String>()) } else { t }
+        }
+    };
+    text.replace('|', "/").replace('\n', " ")
+}
+
+/// Flattens nested objects into `a.b.c` keys (arrays of objects are kept as values).
+fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, serde_json::Value)>) {
+    match v {
+        serde_json::Value::Object(m) if !m.is_empty() => {
+            for (k, x) in m {
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                flatten(&key, x, out);
+            }
+        }
+        _ => out.push((prefix.to_string(), v.clone())),
+    }
+}
+
+fn rows_table(rows: &[serde_json::Value]) -> String {
+    let flat: Vec<Vec<(String, serde_json::Value)>> = rows
+        .iter()
+        .map(|r| {
+            let mut f = Vec::new();
+            flatten("", r, &mut f);
+            f
+        })
+        .collect();
+    let mut columns: Vec<String> = Vec::new();
+    for f in &flat {
+        for (k, _) in f {
+            if !columns.contains(k) && columns.len() < 16 {
+                columns.push(k.clone());
+            }
+        }
+    }
+    let mut md = format!("| {} |\n|{}\n", columns.join(" | "), "---|".repeat(columns.len()));
+    for f in flat.iter().take(200) {
+        let cells: Vec<String> = columns
+            .iter()
+            .map(|c| f.iter().find(|(k, _)| k == c).map_or_else(|| "-".to_string(), |(_, v)| json_cell(v)))
+            .collect();
+        let _ = writeln!(md, "| {} |", cells.join(" | "));
+    }
+    md
+}
+
+/// A stage's JSON summary as Markdown: an array of objects as a table, an object as a
+/// key/value table (nested objects flattened), its arrays of objects as tables of their own.
+fn json_markdown(name: &str, v: &serde_json::Value) -> String {
+    let is_rows =
+        |v: &serde_json::Value| v.as_array().is_some_and(|a| !a.is_empty() && a.iter().all(|x| x.is_object()));
+    let mut md = format!("`{name}`:\n\n");
+    if is_rows(v) {
+        md.push_str(&rows_table(v.as_array().map(Vec::as_slice).unwrap_or_default()));
+        return md;
+    }
+    let mut flat = Vec::new();
+    flatten("", v, &mut flat);
+    let (tables, scalars): (Vec<_>, Vec<_>) = flat.into_iter().partition(|(_, x)| is_rows(x));
+    if !scalars.is_empty() {
+        md.push_str("| Key | Value |\n|---|---|\n");
+        for (k, x) in &scalars {
+            let _ = writeln!(md, "| {} | {} |", if k.is_empty() { "value" } else { k }, json_cell(x));
+        }
+    }
+    for (k, x) in &tables {
+        let _ = write!(md, "\n`{k}`:\n\n{}", rows_table(x.as_array().map(Vec::as_slice).unwrap_or_default()));
+    }
+    md
 }
 
 fn sanitize(name: &str) -> String {
@@ -538,6 +651,21 @@ mod tests {
         assert!(html.contains("<td>x</td><td class=\"num\">1.5</td>"), "{html}");
         assert!(html.contains("<strong>bold</strong>") && html.contains("<code>c&lt;d&gt;</code>"), "{html}");
         assert!(html.contains("<li>one</li>\n<li>two</li>"), "{html}");
+    }
+
+    #[test]
+    fn json_summaries_become_tables() {
+        let v: serde_json::Value = serde_json::from_str(
+            r#"{"map": "m", "wall_s": 12.34567, "eval": {"overall": {"coverage": 0.91}},
+                "sessions": [{"session": "a", "points": 10}, {"session": "b", "points": 20, "extra": null}]}"#,
+        )
+        .unwrap();
+        let md = json_markdown("quality.json", &v);
+        assert!(md.contains("| map | m |") && md.contains("| wall_s | 12.3457 |"), "{md}");
+        assert!(md.contains("| eval.overall.coverage | 0.91 |"), "{md}");
+        assert!(md.contains("| points | session | extra |") && md.contains("| 20 | b | - |"), "{md}");
+        let html = to_html(&md, &BTreeMap::new());
+        assert!(html.contains("<td>eval.overall.coverage</td><td class=\"num\">0.91</td>"), "{html}");
     }
 
     #[test]
