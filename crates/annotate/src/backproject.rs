@@ -5,12 +5,12 @@
 use foresee_core::Label;
 use foresee_io::store::MapLimits;
 use foresee_morpho::MorphoError;
+use foresee_slam::geom::{KeyMap, cell_of, pack_cell};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
-use std::collections::HashMap;
 
-fn key(p: &[f32; 3], inv: f32) -> (i32, i32, i32) {
-    ((p[0] * inv).floor() as i32, (p[1] * inv).floor() as i32, (p[2] * inv).floor() as i32)
+fn key(p: &[f32; 3], inv: f32) -> u64 {
+    pack_cell(cell_of(*p, inv))
 }
 
 /// The labelled buffer as a nearest-neighbour index.
@@ -20,7 +20,7 @@ pub struct LabelIndex {
     /// First buffer point of each voxel: a raw point in an occupied voxel takes its label
     /// without a tree query (the buffer is a voxel map, so this is the nearest point up to the
     /// voxel size).
-    voxels: HashMap<(i32, i32, i32), u32>,
+    voxels: KeyMap<u32>,
     inv_voxel: f32,
     labels: Vec<Label>,
     max_d2: f32,
@@ -44,7 +44,7 @@ impl LabelIndex {
             Some(ImmutableKdTree::new_from_slice(&skewed).map_err(|e| MorphoError::Tree { reason: e.to_string() })?)
         };
         let inv_voxel = 1.0 / voxel_m;
-        let mut voxels = HashMap::with_capacity(points.len());
+        let mut voxels = KeyMap::with_capacity_and_hasher(points.len(), Default::default());
         for (i, p) in points.iter().enumerate() {
             voxels.entry(key(p, inv_voxel)).or_insert(i as u32);
         }

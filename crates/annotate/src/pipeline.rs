@@ -80,6 +80,9 @@ pub struct StageSeconds {
     pub buffer_s: f64,
     /// PointRay over the frames, classification and noise closings.
     pub ray_s: f64,
+    /// Of which the noise closings.
+    #[serde(default)]
+    pub ray_noise_s: f64,
     /// Back-projection, SOGM points and writing the per-frame files.
     pub backproject_s: f64,
     /// Writing the per-session files and renaming.
@@ -393,10 +396,9 @@ fn run_session(
     let mut cand: Vec<usize> = (0..sec_pts.len()).filter(|&i| inside(&sec_pts[i])).collect();
     if cfg.new_point_voxel_m > 0.0 {
         let inv = 1.0 / cfg.new_point_voxel_m;
-        let mut seen = std::collections::HashSet::with_capacity(cand.len());
+        let mut seen = foresee_slam::geom::KeyMap::<()>::with_capacity_and_hasher(cand.len(), Default::default());
         cand.retain(|&i| {
-            let p = sec_pts[i];
-            seen.insert(((p[0] * inv).floor() as i32, (p[1] * inv).floor() as i32, (p[2] * inv).floor() as i32))
+            seen.insert(foresee_slam::geom::pack_cell(foresee_slam::geom::cell_of(sec_pts[i], inv)), ()).is_none()
         });
     }
     let cand_pts: Vec<[f32; 3]> = cand.iter().map(|&i| sec_pts[i]).collect();
@@ -426,7 +428,9 @@ fn run_session(
         let mut occ = ray.new_occupancy();
         passes::raytrace(&inputs, &aligned.poses, &mut ray, &mut occ, cfg.ray_every_frames, &|d| ev(Stage::Ray, d, n))?;
         let mut rl = classify(&occ, cfg.ray.n_min, cfg);
+        let t_noise = Instant::now();
         remove_noise(&rp, &mut rl, cfg).map_err(morpho("noise closings"))?;
+        st.ray_noise_s = t_noise.elapsed().as_secs_f64();
         for (&i, l) in ray_idx.iter().zip(rl) {
             final_labels[i] = l;
         }
