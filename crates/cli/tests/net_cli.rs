@@ -80,8 +80,10 @@ fn train_resume_eval_predict() {
     let out_a = dir.path().join("a");
     let a = out_a.to_str().unwrap();
 
-    // no annotations yet
-    fails(&["train", r, "--preset", "tiny", "--config", c, "--out", a, "--quiet"], &["no annotated frames", train_s]);
+    // no annotations yet: none to pick, or the picked one has none
+    fails(&["train", r, "--preset", "tiny", "--config", c, "--out", a, "--quiet"], &["no annotated session", r]);
+    let pick = ["train", r, "--preset", "tiny", "--config", c, "--out", a, "--quiet", "--sessions", train_s.as_str()];
+    fails(&pick, &["no annotated frames", train_s]);
     ok(&["net", "ideal-labels", r]);
     // a 3 s session has no frame with 4 s of following frames (cpu preset horizon)
     fails(&["eval", "sogm", r, "--preset", "cpu"], &["4.0 s"]);
@@ -91,6 +93,9 @@ fn train_resume_eval_predict() {
     std::fs::write(&bad, "epochs = 1\nbatchpoints = 3\n").unwrap();
     fails(&["train", r, "--config", bad.to_str().unwrap(), "--out", a], &["unknown field", "batchpoints"]);
 
+    // a session without annotations (e.g. a mapping session) is left out of the default selection
+    record(&root, "3");
+    assert_eq!(std::fs::read_dir(root.join("runs")).unwrap().count(), 3, "a third session");
     // uninterrupted: 2 epochs × 3 steps
     let common = ["--preset", "tiny", "--config", c, "--val-sessions", val_s.as_str(), "--quiet"];
     let mut args = vec!["train", r, "--out", a, "--epochs", "2"];

@@ -32,6 +32,9 @@ pub struct TrainOptions<'a> {
     pub roots: Vec<PathBuf>,
     /// Sessions held out for validation (looked up in every root).
     pub val_sessions: Vec<String>,
+    /// Training sessions (looked up in every root); empty: every annotated session of each
+    /// root (sessions without annotations, such as mapping sessions, are left out).
+    pub sessions: Vec<String>,
     /// Output folder: checkpoints, config, logs, curves.
     pub out: PathBuf,
     /// Continue the run saved in `out`.
@@ -105,7 +108,39 @@ fn index_roots(cfg: &TrainConfig, opts: &TrainOptions<'_>) -> DataResult<(Vec<Ro
             let r = RootIndex::build(root.clone(), &here, &[], &cfg.data, &cfg.net)?;
             val.extend(r.sessions);
         }
-        roots.push(RootIndex::build(root.clone(), &[], &opts.val_sessions, &cfg.data, &cfg.net)?);
+        let train: Vec<String> = if opts.sessions.is_empty() {
+            let ds = foresee_io::Dataset::open(root)?;
+            let mut annotated = Vec::new();
+            for n in names.iter().filter(|n| !opts.val_sessions.contains(n)) {
+                let dir = ds.session(n)?.annotated_frames_dir();
+                if !foresee_io::Session::list_stamped(&dir, "")?.is_empty() {
+                    annotated.push(n.clone());
+                }
+            }
+            if annotated.is_empty() {
+                return Err(DataError::NoFrames {
+                    what: root.display().to_string(),
+                    reason: "no annotated session (run `foresee annotate` first)".into(),
+                });
+            }
+            annotated
+        } else {
+            opts.sessions.iter().filter(|n| names.contains(n)).cloned().collect()
+        };
+        if !train.is_empty() || opts.sessions.is_empty() {
+            roots.push(RootIndex::build(root.clone(), &train, &opts.val_sessions, &cfg.data, &cfg.net)?);
+        }
+    }
+    for t in &opts.sessions {
+        if !roots.iter().any(|r| r.sessions.iter().any(|s| s.name() == t)) {
+            return Err(DataError::Option {
+                field: "sessions",
+                reason: format!("session `{t}` is in none of the roots"),
+            });
+        }
+    }
+    if roots.is_empty() {
+        return Err(DataError::Option { field: "sessions", reason: "no training session".into() });
     }
     for v in &opts.val_sessions {
         if !val.iter().any(|s| s.name() == v) {

@@ -90,6 +90,10 @@ pub struct TrainArgs {
     /// Sessions held out for validation, comma separated.
     #[arg(long, value_delimiter = ',')]
     pub val_sessions: Vec<String>,
+    /// Training sessions, comma separated (default: every annotated session of each root but
+    /// the validation ones).
+    #[arg(long, value_delimiter = ',')]
+    pub sessions: Vec<String>,
     /// Print the resolved config and exit.
     #[arg(long)]
     pub print_config: bool,
@@ -257,6 +261,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
     let opts = TrainOptions {
         roots: a.roots.clone(),
         val_sessions: a.val_sessions.clone(),
+        sessions: a.sessions.clone(),
         out: a.out.clone(),
         resume: a.resume,
         stop: &stop,
