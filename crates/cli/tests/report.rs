@@ -445,8 +445,10 @@ fn demo_quick_ends_with_the_report() {
     assert!(page.contains("ATE aligned (cm)"));
     assert_eq!(page.matches("src=\"data:image/png;base64,").count(), 2);
     assert_eq!(page.matches("src=\"data:image/gif;base64,").count(), 1);
-    // with --quick the navigation comparison is skipped, annotation and SOGM are not built in yet
-    assert_eq!(page.matches("<strong>Not run.</strong>").count(), 3);
+    // with --quick the navigation comparison is skipped, SOGM is not built in yet; the
+    // annotation table is there
+    assert_eq!(page.matches("<strong>Not run.</strong>").count(), 2);
+    assert!(page.contains("SOGM cover") && page.contains("Dynamic"), "annotation table");
     let md = std::fs::read_to_string(tmp.path().join("report/report.md")).unwrap();
     assert!(md.contains("](img/slam-map_top.png)"), "{md}");
     assert!(tmp.path().join("report/img/slam-map_top.png").exists());

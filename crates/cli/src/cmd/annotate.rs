@@ -95,18 +95,18 @@ pub struct AnnotateArgs {
 }
 
 /// One bar per (session, stage), created on first use.
-struct Bars {
+pub(crate) struct Bars {
     quiet: bool,
     multi: MultiProgress,
     bars: Mutex<HashMap<(String, Stage), ProgressBar>>,
 }
 
 impl Bars {
-    fn new(quiet: bool) -> Bars {
+    pub(crate) fn new(quiet: bool) -> Bars {
         Bars { quiet, multi: MultiProgress::new(), bars: Mutex::new(HashMap::new()) }
     }
 
-    fn event(&self, e: ProgressEvent<'_>) {
+    pub(crate) fn event(&self, e: ProgressEvent<'_>) {
         let Ok(mut bars) = self.bars.lock() else { return };
         let bar = bars.entry((e.session.to_string(), e.stage)).or_insert_with(|| {
             let unit = if e.stage == Stage::Buffer { "steps" } else { "frames" };
@@ -119,7 +119,7 @@ impl Bars {
         }
     }
 
-    fn clear(&self) {
+    pub(crate) fn clear(&self) {
         if let Ok(bars) = self.bars.lock() {
             for b in bars.values() {
                 b.finish_and_clear();

@@ -13,7 +13,7 @@
 //! (`report/index.html`, `report/report.md`: see [`crate::report`]).
 
 use crate::progress;
-use anyhow::Result;
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use foresee_io::Dataset;
 use foresee_io::stats::{SessionStats, dataset_stats};
@@ -263,6 +263,79 @@ fn draw_map(map_ply: &Path, trajectories: &[(PathBuf, foresee_viz::Rgb)], out: &
     Ok(true)
 }
 
+/// The map built for annotation (a folder of `slam_offline/` beside the SLAM map of stage 4).
+const ANNOTATION_MAP: &str = "annotation_map";
+
+/// Map build (mapping + refinement sessions), annotation of the crowd sessions and the
+/// evaluation of the labels against the simulator's truth, as `dir/summary.{md,json}`.
+fn annotation_stage(dataset: &Dataset, mapping: &str, dir: &Path, crowds: &[String], quiet: bool) -> Result<()> {
+    use foresee_annotate::{
+        AnnotateConfig, AnnotateOptions, LoadedMap, MapBuildConfig, MapBuildOptions, SessionOutcome, annotate_sessions,
+        build_map, evaluate_session,
+    };
+    let refine: Vec<String> = dataset.sessions()?.into_iter().filter(|s| s != mapping && !crowds.contains(s)).collect();
+    let opts = MapBuildOptions {
+        mapping: mapping.to_string(),
+        refine,
+        map_name: Some(ANNOTATION_MAP.into()),
+        use_gt_poses: false,
+        force: false,
+        seed: 0,
+    };
+    let bars = super::annotate::Bars::new(quiet);
+    let built = build_map(dataset, &MapBuildConfig::default(), &opts, &|e| bars.event(e));
+    bars.clear();
+    let built = built.context("map build")?;
+    println!(
+        "  map '{}': {} ground + {} permanent points{}",
+        built.map,
+        built.ground_points,
+        built.permanent_points,
+        if built.skipped { " (exists, skipped)" } else { "" }
+    );
+    let cfg = AnnotateConfig::default();
+    let map = LoadedMap::load(dataset, Some(ANNOTATION_MAP), &cfg)?;
+    let t0 = Instant::now();
+    let reports =
+        annotate_sessions(dataset, crowds, &map, &cfg, &AnnotateOptions { force: false, seed: 0 }, &|e| bars.event(e));
+    bars.clear();
+    let mut md = String::from(
+        "Labels of every raw lidar point against the simulator's truth (IoU / precision / recall). \
+         Goals: dynamic IoU ≥ 0.80, ground ≥ 0.97, permanent ≥ 0.95, movable ≥ 0.70, uncertain ≤ 10 %.\n\n\
+         | Session | Frames | Ground | Permanent | Movable | Dynamic | Uncertain | SOGM cover |\n\
+         |---|---:|---|---|---|---|---:|---:|\n",
+    );
+    let f = |v: Option<f64>| v.map_or_else(|| "-".into(), |x| format!("{x:.3}"));
+    let mut rows = Vec::new();
+    for r in &reports {
+        if let SessionOutcome::Failed(why) = &r.outcome {
+            bail!("annotation of {} failed: {why}", r.session);
+        }
+        let ev = evaluate_session(dataset, &r.session)?;
+        let cls = ev.confusion.classes();
+        let cover = ev.sogm.as_ref().and_then(foresee_annotate::eval::SogmMetrics::coverage);
+        md += &format!(
+            "| {} | {} | {} |\n",
+            r.session,
+            r.frames,
+            cls.iter()
+                .map(|m| format!("{} / {} / {}", f(m.iou), f(m.precision), f(m.recall)))
+                .chain([format!("{:.1} %", 100.0 * ev.confusion.uncertain_fraction()), f(cover)])
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+        rows.push(serde_json::json!({
+            "session": r.session, "frames": r.frames, "stage_s": r.stage_s,
+            "classes": cls, "uncertain_fraction": ev.confusion.uncertain_fraction(), "sogm_coverage": cover,
+        }));
+    }
+    print!("{md}");
+    println!("  annotated {} sessions in {:.0} s", reports.len(), t0.elapsed().as_secs_f64());
+    foresee_io::atomic::write_bytes_atomic(&dir.join("summary.md"), md.as_bytes())?;
+    write_json(&dir.join("summary.json"), &serde_json::Value::Array(rows))?;
+    Ok(())
+}
+
 /// Runs the demo.
 pub fn run(a: DemoArgs) -> Result<()> {
     let start = Instant::now();
@@ -375,7 +448,9 @@ pub fn run(a: DemoArgs) -> Result<()> {
             ground (grey) and permanent (blue; by the map's classif field, else by height), the mapping \
             trajectory (green) and the localized crowd session (red)." }),
     )?;
-    println!("[5/6] automatic annotation, SOGM training and evaluation: not in the demo yet (issues 5, 6, 8)");
+    println!("[5/6] automatic annotation: the map of ground + permanent points, then labels for the crowd sessions");
+    annotation_stage(&dataset, &mapping, &a.out.join("annotation"), &crowd_names, a.quiet)?;
+    println!("  SOGM training and evaluation: not in the demo yet (issues 6, 8)");
     println!("[6/6] navigation comparison in the Atrium (NoPreds, LinSOGM, GtSOGM)");
     if a.quick {
         println!("  skipped with --quick (run `foresee nav experiment` or the demo without --quick)");
