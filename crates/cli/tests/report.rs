@@ -440,10 +440,10 @@ fn demo_quick_ends_with_the_report() {
     for s in ["1. Dataset", "2. Map and localization (PointMap)", "3. Pictures of a crowd session"] {
         assert!(page.contains(&format!(">{s}</h2>")), "{s}");
     }
-    // dataset table, SLAM table, the map and the crowd session's top views (PNG, GIF)
+    // dataset table, SLAM table, the map, the crowd session's top views (PNG, GIF), the annotation map
     assert!(page.contains("<td><strong>total</strong></td>"));
     assert!(page.contains("ATE aligned (cm)"));
-    assert_eq!(page.matches("src=\"data:image/png;base64,").count(), 2);
+    assert_eq!(page.matches("src=\"data:image/png;base64,").count(), 3, "map, crowd top view, annotation map");
     assert_eq!(page.matches("src=\"data:image/gif;base64,").count(), 1);
     // with --quick the navigation comparison is skipped, SOGM is not built in yet; the
     // annotation table is there

@@ -293,6 +293,15 @@ fn annotation_stage(dataset: &Dataset, mapping: &str, dir: &Path, crowds: &[Stri
         built.permanent_points,
         if built.skipped { " (exists, skipped)" } else { "" }
     );
+    let top = dir.join("map_labels.png");
+    if !top.exists() && draw_map(&built.path, &[], &top)? {
+        write_json(
+            &dir.join("captions.json"),
+            &serde_json::json!({ "map_labels.png": "The annotation map: ground (grey) and permanent (blue) points \
+                after PointRay removed the dynamic points of the mapping session and the movable ones seen \
+                moved in the refinement sessions." }),
+        )?;
+    }
     let cfg = AnnotateConfig::default();
     let map = LoadedMap::load(dataset, Some(ANNOTATION_MAP), &cfg)?;
     let t0 = Instant::now();
