@@ -154,3 +154,65 @@ fn loop_closure_removes_odometry_drift() {
     assert!(!out.edges.is_empty());
     assert!(end_off < 0.25 * end_od);
 }
+
+/// Keyframes of an out-and-back drive (6 m forward, a half turn, 6 m back) in `scene`,
+/// mapped from the true poses (ICP off), and the registration of the last frame onto the
+/// first frames' local map.
+fn out_and_back(
+    scene: &foresee_slam::synthetic::Scene,
+) -> Result<foresee_slam::loop_closure::LoopEdge, foresee_slam::loop_closure::LoopRejection> {
+    use foresee_slam::loop_closure::{path_lengths, register_loop};
+    let traj = |t: f64| {
+        let (x, yaw) = if t < 6.0 {
+            (-3.0 + t, 0.0)
+        } else if t < 8.0 {
+            (3.0, std::f64::consts::PI * (t - 6.0) / 2.0)
+        } else {
+            (3.0 - (t - 8.0).min(6.0), std::f64::consts::PI)
+        };
+        yaw_pose(x, 5.0, yaw)
+    };
+    let lidar = foresee_slam::synthetic::Lidar::hdl32(512);
+    let mut cfg = PointMapConfig::default();
+    cfg.icp.max_iterations = 0;
+    cfg.loop_closure.enabled = false;
+    let mut pm = PointMap::new_slam(cfg.clone()).unwrap();
+    let mut r = rng(4);
+    for k in 0..140 {
+        let t0 = k as f64 * lidar.period_s;
+        let cloud = lidar.scan(scene, t0, traj, &mut r);
+        let odom = traj(t0);
+        pm.slam(&cloud, foresee_core::Stamp::from_secs_f64(t0), Some(odom), &mut r).unwrap();
+    }
+    let poses = pm.slam_poses().to_vec();
+    let path = path_lengths(&poses);
+    let mut icp = foresee_slam::Icp::default();
+    register_loop(
+        pm.keyframes(),
+        &poses,
+        &path,
+        0,
+        poses.len() - 1,
+        &cfg.loop_closure,
+        &cfg.map,
+        &cfg.icp,
+        &mut icp,
+        &mut r,
+    )
+}
+
+#[test]
+fn loop_registration_rejects_a_featureless_corridor() {
+    use foresee_slam::loop_closure::LoopRejection;
+    use foresee_slam::synthetic::{Aabb, Scene};
+    // a long bare corridor: nothing fixes the position along it, and the shifted second
+    // registration lands elsewhere
+    let corridor = Scene { room: Aabb { min: [-200.0, 3.8, 0.0], max: [200.0, 6.2, 3.0] }, boxes: vec![] };
+    match out_and_back(&corridor) {
+        Err(LoopRejection::Ambiguous(dt, _)) => assert!(dt > 0.01, "{dt}"),
+        other => panic!("a corridor must be ambiguous: {other:?}"),
+    }
+    // the same drive in the furnished room closes the loop
+    let e = out_and_back(&Scene::indoor()).unwrap();
+    assert!(e.icp.converged());
+}
