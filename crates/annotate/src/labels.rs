@@ -22,23 +22,9 @@ pub(crate) fn skew(p: &[f32; 3]) -> [f32; 3] {
     [0, 1, 2].map(|r| R[r][0] * p[0] + R[r][1] * p[1] + R[r][2] * p[2])
 }
 
-/// "Is any point of the set within r of q" ([`BallIndex`]: a hash grid sized for one radius).
-#[derive(Debug)]
-pub struct Tree3 {
-    index: BallIndex<3>,
-}
-
-impl Tree3 {
-    /// Indexes `points` (finite) for queries of radius about `r`.
-    pub fn new(points: &[[f32; 3]], r: f32) -> Result<Tree3, MorphoError> {
-        Ok(Tree3 { index: BallIndex::new(points, r)? })
-    }
-
-    /// For every query with `active[i]` (all when `None`): is a point within `r`?
-    pub fn near(&self, queries: &[[f32; 3]], active: Option<&[bool]>, r: f32) -> Vec<bool> {
-        self.index.near(queries, active, r)
-    }
-}
+/// "Is any point of the set within r of q": [`BallIndex`] in 3-D (a hash grid sized for one
+/// radius at construction; `Tree3::new(points, r)`, `near(queries, active, r)`).
+pub type Tree3 = BallIndex<3>;
 
 /// The map's proximity indices, built once and shared by the sessions annotated with it.
 #[derive(Debug)]
