@@ -14,7 +14,7 @@ use crate::error::{NetError, Result};
 use crate::model::SogmNet;
 
 /// Version of the checkpoint layout this crate writes and reads.
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 /// The JSON file next to the weights.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

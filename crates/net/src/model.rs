@@ -1,7 +1,7 @@
 //! The SOGM network (paper §IV-C, Fig. 4; ref §3): 3D KP-FCNN → projection to the 2D grid →
 //! U-Net → init/merged heads and 40 sequential propagation blocks with one head each.
 
-use burn::nn::conv::Conv2d;
+use burn::nn::Linear;
 use burn::prelude::*;
 
 use crate::backbone::Backbone;
@@ -9,7 +9,7 @@ use crate::config::NetConfig;
 use crate::error::Result;
 use crate::projection::{SlotPools, project_to_grid};
 use crate::pyramid::InputPyramid;
-use crate::unet::{PropagationBlock, Unet, head};
+use crate::unet::{Gathers, Map, PropagationBlock, Unet, head};
 
 /// The network. Build it with [`NetConfig::init`].
 #[derive(Module, Debug)]
@@ -19,13 +19,13 @@ pub struct SogmNet {
     /// 2D U-Net on the projected features.
     pub unet: Unet,
     /// `init_softmax_2D`: the current occupancy (t = 0).
-    pub init_head: Conv2d,
+    pub init_head: Linear,
     /// `merge_softmax_2D`: the merged occupancy (dynamic channel = max over the horizon).
-    pub merge_head: Conv2d,
+    pub merge_head: Linear,
     /// The propagation blocks, applied sequentially (not shared).
     pub propagation: Vec<PropagationBlock>,
     /// `head_softmax_2D[k]`: the SOGM at t = (k+1)·dt.
-    pub future_heads: Vec<Conv2d>,
+    pub future_heads: Vec<Linear>,
     /// The config the network was built from (checked against inputs and checkpoints).
     #[module(skip)]
     pub config: NetConfig,
@@ -80,15 +80,23 @@ impl SogmNet {
         let n0 = inputs.num_points();
         let x = Tensor::from_data(TensorData::new(inputs.features.clone(), [n0, inputs.in_features]), &device);
         let (features, logits_3d) = self.backbone.forward(inputs, x);
-        let grid = project_to_grid(features, &SlotPools::new(inputs), inputs.batch, inputs.grid_size);
-        let mut x = self.unet.forward(grid);
-        let sogm_init = self.init_head.forward(x.clone());
-        let sogm_merged = self.merge_head.forward(x.clone());
+        let grid = project_to_grid(features, &SlotPools::new(inputs));
+        // the 2D part works on rows [B·H·W, C] (see `unet`); the outputs are [B, C, H, W]
+        let (b, g) = (inputs.batch, inputs.grid_size);
+        let gathers = Gathers::for_unet(b, g, self.config.unet.channels.len(), &device);
+        let mut x = self.unet.forward(Map { x: grid, b, h: g, w: g }, &gathers);
+        let nchw = |t: Tensor<2>| {
+            let c = t.dims()[1];
+            t.reshape([b, g, g, c]).permute([0, 3, 1, 2])
+        };
+        let sogm_init = nchw(self.init_head.forward(x.x.clone()));
+        let sogm_merged = nchw(self.merge_head.forward(x.x.clone()));
         let mut future = Vec::with_capacity(self.propagation.len());
         for (block, head) in self.propagation.iter().zip(&self.future_heads) {
-            x = block.forward(x);
-            future.push(head.forward(x.clone()));
+            x = block.forward(x, &gathers);
+            future.push(head.forward(x.x.clone()).reshape([b, g, g, self.config.propagation.num_classes]));
         }
-        Ok(SogmOutput { logits_3d, sogm_init, sogm_merged, sogm_future: Tensor::stack(future, 1) })
+        let sogm_future = Tensor::stack::<5>(future, 1).permute([0, 1, 4, 2, 3]);
+        Ok(SogmOutput { logits_3d, sogm_init, sogm_merged, sogm_future })
     }
 }

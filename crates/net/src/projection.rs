@@ -38,12 +38,12 @@ impl SlotPools {
     }
 }
 
-/// `[N0, C]` point features → `[B, C, H, W]` grid features: per cell the max over its pooled
+/// `[N0, C]` point features → `[B·H·W, C]` grid features (rows, as the 2D part uses them): per cell the max over its pooled
 /// points and 0. The 0 is the original's zero shadow row: it pads every cell with fewer than
 /// `max_pools` points, so empty cells are 0 and partly filled cells are `max(0, …)` exactly as in
 /// the original; only a cell with exactly `max_pools` points, all negative, differs (the original
 /// then returns the negative max).
-pub fn project_to_grid(x: Tensor<2>, pools: &SlotPools, batch: usize, size: usize) -> Tensor<4> {
+pub fn project_to_grid(x: Tensor<2>, pools: &SlotPools) -> Tensor<2> {
     let [_, c] = x.dims();
     let device = x.device();
     let mut grid: Tensor<2> = Tensor::zeros([pools.cells, c], &device);
@@ -51,5 +51,5 @@ pub fn project_to_grid(x: Tensor<2>, pools: &SlotPools, batch: usize, size: usiz
         let vals = x.clone().select(0, index_tensor(points, &device));
         grid = grid.select_assign(0, index_tensor(cells, &device), vals, IndexingUpdateOp::Max);
     }
-    grid.reshape([batch, size, size, c]).permute([0, 3, 1, 2])
+    grid
 }
