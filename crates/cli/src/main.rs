@@ -2,6 +2,7 @@
 
 mod cmd;
 mod config;
+mod deep;
 mod progress;
 mod report;
 

@@ -139,6 +139,33 @@ fn demo_quick_runs_and_resumes() {
     assert!(second.status.success());
     let text = String::from_utf8_lossy(&second.stdout).into_owned();
     assert!(text.contains("exists, skipped") && !text.contains("(recorded)"), "a second run resumes:\n{text}");
+    // the quick demo trains the network and evaluates it against the baselines
+    let sogm = std::fs::read_to_string(dir.path().join("sogm/summary.md")).unwrap();
+    for m in ["SOGM-net", "Static", "LinSOGM", "GtSOGM"] {
+        assert!(sogm.contains(m), "{m} missing:\n{sogm}");
+    }
+    assert!(dir.path().join("train/model.bpk").exists());
+    assert!(std::fs::read(dir.path().join("sogm/prediction.gif")).unwrap().starts_with(b"GIF89a"));
+
+    // DeepSOGM in the closed loop with that network: it needs --checkpoint, then runs
+    let nav = dir.path().join("nav_deep");
+    let world = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/small_room.toml");
+    let args = ["nav", "experiment", "--world", world, "--methods", "deepsogm", "--runs", "1", "--density", "0.035"];
+    let out = foresee().args(args).args(["--quiet", "--out"]).arg(&nav).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--checkpoint"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = foresee()
+        .args(args)
+        .args(["--seed0", "11", "--quiet", "--checkpoint"])
+        .arg(dir.path().join("train"))
+        .arg("--out")
+        .arg(&nav)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(nav.join("results.json")).unwrap()).unwrap();
+    assert_eq!(v["runs"][0]["method"], "DeepSOGM", "{v}");
+    assert!(v["runs"][0]["metrics"]["time_to_finish_s"].as_f64().is_some(), "{v}");
 }
 
 #[test]

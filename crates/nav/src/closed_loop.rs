@@ -340,10 +340,14 @@ pub fn run_navigation(
     let bvh = Bvh::new(world.solids.clone());
     let base_from_sensor = cfg.lidar.base_from_sensor();
     let period = cfg.lidar.period_s();
-    let z_band = [
-        cfg.prediction.static_z_m[0].min(cfg.obstacle_points.z_m[0]),
-        cfg.prediction.static_z_m[1].max(cfg.obstacle_points.z_m[1]),
-    ];
+    let z_band = if setup.method.source.needs_full_frames() {
+        [f64::NEG_INFINITY, f64::INFINITY]
+    } else {
+        [
+            cfg.prediction.static_z_m[0].min(cfg.obstacle_points.z_m[0]),
+            cfg.prediction.static_z_m[1].max(cfg.obstacle_points.z_m[1]),
+        ]
+    };
     let mut actors = Vec::new();
     current_actors(&sim, &setup.crowd, &mut actors);
     let mut snapshots = vec![Snapshot { t_s: 0.0, world_from_base: sim.world_from_base(), actors: actors.clone() }];
@@ -416,6 +420,10 @@ pub fn run_navigation(
             stamp_s: t0,
             robot_xy: robot0,
             robot_yaw_rad: yaw_of(&estimate0),
+            sensor_xyz: {
+                let s = (estimate0 * base_from_sensor).translation.vector;
+                [s.x, s.y, s.z]
+            },
             frame: &observed,
             actors: &snapshots[0].actors,
         };

@@ -190,6 +190,12 @@ impl Source {
     pub fn replays_actors(self) -> bool {
         matches!(self, Source::LinSogm | Source::GtSogm)
     }
+
+    /// The source reads whole lidar frames (the network sees the floor too), not only the
+    /// points of the obstacle height band.
+    pub fn needs_full_frames(self) -> bool {
+        matches!(self, Source::DeepSogm)
+    }
 }
 
 /// SRM ablations of paper §VI-C (Fig. 12).

@@ -46,6 +46,10 @@ pub struct ExperimentConfig {
     pub threads: usize,
     /// Store a trace per run (`traces/<method>/run_<i>.json`) for replay GIFs. Default false.
     pub record_traces: bool,
+    /// What defines the DeepSOGM predictor (e.g. the checkpoint's digest and the prediction
+    /// rate): part of the fingerprint of DeepSOGM runs, so that runs of another network are
+    /// not reused. Default none.
+    pub predictor_id: Option<String>,
 }
 
 impl Default for ExperimentConfig {
@@ -60,6 +64,7 @@ impl Default for ExperimentConfig {
             nav: NavConfig::default(),
             threads: 0,
             record_traces: false,
+            predictor_id: None,
         }
     }
 }
@@ -177,10 +182,13 @@ fn fnv_hex(text: &str) -> String {
 }
 
 fn fingerprint(cfg: &ExperimentConfig, nav: &NavConfig, method: Method, seed: u64) -> String {
-    let key = serde_json::json!({
+    let mut key = serde_json::json!({
         "world": cfg.world, "world_toml": cfg.world_toml, "nav": nav, "method": method, "seed": seed,
         "version": env!("CARGO_PKG_VERSION"),
     });
+    if method.source == crate::config::Source::DeepSogm {
+        key["predictor"] = serde_json::json!(cfg.predictor_id);
+    }
     fnv_hex(&key.to_string())
 }
 

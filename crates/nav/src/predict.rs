@@ -26,7 +26,11 @@ pub struct PredictInput<'a> {
     pub robot_xy: [f64; 2],
     /// The robot's (estimated) heading at the stamp, rad.
     pub robot_yaw_rad: f64,
-    /// The frame's points in the world frame.
+    /// The lidar's (estimated) position at the stamp, world m (the network's grid centre).
+    pub sensor_xyz: [f64; 3],
+    /// The frame's points in the world frame: those between the floor band and the top of
+    /// the obstacle band, or every point for sources that ask for it
+    /// ([`crate::Source::needs_full_frames`]).
     pub frame: &'a ObservedFrame,
     /// The true actors at the stamp (ground-truth access for the LinSOGM baseline).
     pub actors: &'a [ActorState],

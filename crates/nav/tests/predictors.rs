@@ -53,7 +53,7 @@ fn centroid(sogm: &Sogm, t: usize) -> ([f64; 2], usize) {
 }
 
 fn input<'a>(stamp_s: f64, frame: &'a ObservedFrame, actors: &'a [ActorState]) -> PredictInput<'a> {
-    PredictInput { stamp_s, robot_xy: [2.0, 4.0], robot_yaw_rad: 0.0, frame, actors }
+    PredictInput { stamp_s, robot_xy: [2.0, 4.0], robot_yaw_rad: 0.0, sensor_xyz: [2.0, 4.0, 0.58], frame, actors }
 }
 
 #[test]

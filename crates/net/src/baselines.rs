@@ -5,6 +5,14 @@
 //!   its current velocity, a disk of radius 0.19 m;
 //! * *GtSOGM*: the simulator's true future positions of the moving actors, same disks — the
 //!   ceiling of what any predictor of the actors' centres could reach.
+//!
+//! Both are scored against labels that only hold what the lidar saw: the dynamic points of
+//! the frames around each future time. An actor hidden behind a wall or another person has
+//! no label, so drawing it is a false positive no predictor could avoid or exploit. The
+//! evaluation therefore keeps, for LinSOGM, the actors *seen now* (a dynamic label within
+//! [`VISIBLE_RADIUS_M`] of the centre at t = 0: what a tracker on the robot would know),
+//! and for GtSOGM the actors seen *at each future step* (the true future of what the robot
+//! will see: the ceiling). [`seen`] is that test.
 
 use std::path::Path;
 
@@ -106,6 +114,30 @@ impl ActorTrack {
     }
 }
 
+/// An actor counts as seen when a cell of the dynamic label within this distance of its
+/// centre is positive, metres (a body's radius plus one 12 cm cell).
+pub const VISIBLE_RADIUS_M: f64 = 0.4;
+
+/// True when the dynamic label `plane` (`H·W`, on `grid` centred on `origin`) has a cell
+/// above 0.01 within [`VISIBLE_RADIUS_M`] of `xy`.
+pub fn seen(grid: &Grid2d, origin: [f64; 2], plane: &[f32], xy: [f64; 2]) -> bool {
+    let n = grid.size as i64;
+    let cell = f64::from(grid.cell_m);
+    let h = (grid.size as f64 - 1.0) / 2.0;
+    let (col, row) = ((xy[0] - origin[0]) / cell + h, (xy[1] - origin[1]) / cell + h);
+    let reach = (VISIBLE_RADIUS_M / cell).ceil() as i64;
+    let (c0, r0) = (col.round() as i64, row.round() as i64);
+    for r in (r0 - reach).max(0)..=(r0 + reach).min(n - 1) {
+        for c in (c0 - reach).max(0)..=(c0 + reach).min(n - 1) {
+            let (dx, dy) = ((c as f64 - col) * cell, (r as f64 - row) * cell);
+            if dx * dx + dy * dy <= VISIBLE_RADIUS_M * VISIBLE_RADIUS_M && plane[(r * n + c) as usize] > 0.01 {
+                return true;
+            }
+        }
+    }
+    false
+}
+
 /// Rasterises disks of [`ACTOR_RADIUS_M`] at `centres` (map frame) on the grid centred on
 /// `origin`: 1 in the cells whose centre lies in a disk, else 0 (`H·W`, row-major).
 pub fn disks(grid: &Grid2d, origin: [f64; 2], centres: &[[f64; 2]]) -> Vec<f32> {
@@ -124,9 +156,17 @@ pub fn disks(grid: &Grid2d, origin: [f64; 2], centres: &[[f64; 2]]) -> Vec<f32> 
     out
 }
 
-/// LinSOGM: `[steps, H, W]` dynamic occupancy at t = k·dt, k = 1 … steps.
-pub fn lin_sogm(grid: &Grid2d, origin: [f64; 2], now: &[ActorRow], steps: usize, dt_s: f64) -> Vec<f32> {
-    let moving: Vec<&ActorRow> = now.iter().filter(|a| !a.still).collect();
+/// LinSOGM: `[steps, H, W]` dynamic occupancy at t = k·dt, k = 1 … steps, of the moving
+/// actors in `now` for which `keep` is true (see [`seen`]).
+pub fn lin_sogm(
+    grid: &Grid2d,
+    origin: [f64; 2],
+    now: &[ActorRow],
+    steps: usize,
+    dt_s: f64,
+    keep: impl Fn(&ActorRow) -> bool,
+) -> Vec<f32> {
+    let moving: Vec<&ActorRow> = now.iter().filter(|a| !a.still && keep(a)).collect();
     (1..=steps)
         .flat_map(|k| {
             let t = k as f64 * dt_s;
@@ -136,8 +176,9 @@ pub fn lin_sogm(grid: &Grid2d, origin: [f64; 2], now: &[ActorRow], steps: usize,
         .collect()
 }
 
-/// GtSOGM: `[steps, H, W]` from the true positions at `stamp + k·dt`; `None` when the
-/// recording ends before the horizon.
+/// GtSOGM: `[steps, H, W]` from the true positions at `stamp + k·dt` of the moving actors
+/// for which `keep(k − 1, actor)` is true (see [`seen`]); `None` when the recording ends
+/// before the horizon.
 pub fn gt_sogm(
     grid: &Grid2d,
     origin: [f64; 2],
@@ -145,12 +186,53 @@ pub fn gt_sogm(
     stamp: Stamp,
     steps: usize,
     dt_s: f64,
+    keep: impl Fn(usize, &ActorRow) -> bool,
 ) -> Option<Vec<f32>> {
     let mut out = Vec::with_capacity(steps * grid.size * grid.size);
     for k in 1..=steps {
         let actors = track.at(stamp.offset(k as f64 * dt_s))?;
-        let c: Vec<[f64; 2]> = actors.iter().filter(|a| !a.still).map(|a| a.xy).collect();
+        let c: Vec<[f64; 2]> = actors.iter().filter(|a| !a.still && keep(k - 1, a)).map(|a| a.xy).collect();
         out.extend(disks(grid, origin, &c));
     }
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid() -> Grid2d {
+        Grid2d { size: 21, cell_m: 0.12, max_pools: 20 }
+    }
+
+    #[test]
+    fn seen_finds_a_label_within_the_radius_only() {
+        let g = grid();
+        let origin = [10.0, -3.0];
+        let mut plane = vec![0.0f32; 21 * 21];
+        // a label at cell (row 10, col 13): x = origin + 0.36, y = origin
+        plane[10 * 21 + 13] = 1.0;
+        assert!(seen(&g, origin, &plane, [10.0, -3.0]));
+        assert!(seen(&g, origin, &plane, [10.7, -3.0]));
+        assert!(!seen(&g, origin, &plane, [9.9, -3.0]));
+        assert!(!seen(&g, origin, &plane, [10.36, -2.5]));
+        // far outside the grid: nothing, no panic
+        assert!(!seen(&g, origin, &plane, [100.0, 100.0]));
+        plane[10 * 21 + 13] = 0.005;
+        assert!(!seen(&g, origin, &plane, [10.36, -3.0]));
+    }
+
+    #[test]
+    fn lin_sogm_keeps_only_the_chosen_moving_actors() {
+        let g = grid();
+        let a = |id, x: f64, still| ActorRow { id, xy: [x, 0.0], v: [1.0, 0.0], still };
+        let now = [a(1, -1.0, false), a(2, 0.0, true), a(3, 0.5, false)];
+        let all = lin_sogm(&g, [0.0, 0.0], &now, 2, 0.1, |_| true);
+        let some = lin_sogm(&g, [0.0, 0.0], &now, 2, 0.1, |r| r.id != 3);
+        let ones = |v: &[f32]| v.iter().filter(|&&x| x > 0.0).count();
+        assert!(ones(&all) > ones(&some) && ones(&some) > 0);
+        // step 1 (t = 0.1 s) of actor 1 is centred at x = −0.9: cell col 10 + round(−0.9/0.12)
+        let col = (10.0f64 + (-0.9f64 / 0.12)).round() as usize;
+        assert_eq!(some[10 * 21 + col], 1.0);
+    }
 }

@@ -4,7 +4,7 @@
 use foresee_io::ply::PlyReader;
 use serde::Serialize;
 
-use crate::baselines::{ActorTrack, gt_sogm, lin_sogm};
+use crate::baselines::{ActorTrack, gt_sogm, lin_sogm, seen};
 use crate::config::NetConfig;
 use crate::data::{DataConfig, DataResult, Example, SessionData, build_example};
 use crate::grid2d::Grid2d;
@@ -74,6 +74,33 @@ impl SogmReport {
             total: mean(aps.iter().take(n).copied()),
             mse: mean(m.mse.iter().copied()),
         }
+    }
+
+    /// The table as Markdown: APs in percent (standard, then the original code's variant),
+    /// MSE × 1000, one row per method.
+    pub fn markdown(&self) -> String {
+        let f = |v: f64| if v.is_finite() { format!("{:.2}", 100.0 * v) } else { "-".into() };
+        let mut s = String::from(
+            "| Method | AP@1s | AP@2s | AP@3s | Total | MSE×1e3 | orig. AP@1s | orig. AP@2s | orig. AP@3s | orig. Total |\n\
+             |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        );
+        for m in &self.methods {
+            let (a, o) = (self.summary(m, false), self.summary(m, true));
+            s += &format!(
+                "| {} | {} | {} | {} | **{}** | {:.3} | {} | {} | {} | {} |\n",
+                m.name,
+                f(a.ap_1s),
+                f(a.ap_2s),
+                f(a.ap_3s),
+                f(a.total),
+                1000.0 * a.mse,
+                f(o.ap_1s),
+                f(o.ap_2s),
+                f(o.ap_3s),
+                f(o.total)
+            );
+        }
+        s
     }
 
     /// The table as text, APs in percent, MSE × 1000.
@@ -209,7 +236,9 @@ pub fn evaluate(
         let stamp = sd.stamp(f);
         let lin_gt = tracks[s].as_ref().and_then(|t| {
             let now = t.at(stamp)?;
-            Some((lin_sogm(&grid, origin, &now, steps, dt), gt_sogm(&grid, origin, t, stamp, steps, dt)?))
+            let lin = lin_sogm(&grid, origin, &now, steps, dt, |a| seen(&grid, origin, &held[..plane], a.xy));
+            let gt = gt_sogm(&grid, origin, t, stamp, steps, dt, |k, a| seen(&grid, origin, &labels[k], a.xy))?;
+            Some((lin, gt))
         });
         match lin_gt {
             Some((lin, gt)) => {

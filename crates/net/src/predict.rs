@@ -30,6 +30,9 @@ use crate::subsample::Cloud;
 pub struct PredictOptions {
     /// Only this frame (all frames with enough earlier ones when `None`).
     pub frame: Option<Stamp>,
+    /// Only the frames within this span, seconds from the session's first frame (with
+    /// `frame = None`).
+    pub span_s: Option<[f64; 2]>,
     /// Output folder.
     pub out: PathBuf,
     /// Pixels per grid cell in the pictures.
@@ -60,7 +63,15 @@ pub fn predict_session(
     let net = &model.config;
     let first = data.merged_frames - 1;
     let frames: Vec<usize> = match opts.frame {
-        None => (first..sd.frames.len()).collect(),
+        None => {
+            let t0 = sd.frames.first().map(|e| e.stamp);
+            (first..sd.frames.len())
+                .filter(|&f| match (opts.span_s, t0) {
+                    (Some([a, b]), Some(t0)) => (a..=b).contains(&sd.frames[f].stamp.seconds_since(t0)),
+                    _ => true,
+                })
+                .collect()
+        }
         Some(s) => {
             let f = sd.frames.iter().position(|e| e.stamp == s).ok_or_else(|| DataError::Frame {
                 session: sd.name().into(),

@@ -1,14 +1,16 @@
 //! `foresee demo`: the whole pipeline on the built-in Atrium, from nothing. Every stage
 //! is skipped when its output exists, so a second run resumes where the first stopped.
 //!
-//! Built so far: recording the mapping, refinement and crowd sessions, the dataset table,
+//! The stages: recording the mapping, refinement and crowd sessions, the dataset table,
 //! the pictures, the PointMap map of the mapping session (SLAM with loop closure) and a
-//! crowd session localized on it, and a small navigation comparison (NoPreds, LinSOGM,
-//! GtSOGM; skipped with `--quick`). Annotation, training and the DeepSOGM comparison are
-//! announced as not built into the demo yet.
+//! crowd session localized on it, the annotation map and the automatic labels of the crowd
+//! sessions (with their quality against the truth), training the `cpu` network on all crowd
+//! sessions but the last, its SOGM evaluation on the last against Static, LinSOGM and
+//! GtSOGM, and a small navigation comparison (NoPreds, DeepSOGM, GtSOGM; skipped with
+//! `--quick`).
 //!
 //! Each stage writes its results in a folder of the output (`dataset/`, `pictures/`,
-//! `slam/`, `nav/`; `annotation/` and `sogm/` once those stages exist) as Markdown tables,
+//! `slam/`, `annotation/`, `train/`, `sogm/`, `nav/`) as Markdown tables,
 //! JSON and pictures, and the demo ends by building the report from them
 //! (`report/index.html`, `report/report.md`: see [`crate::report`]).
 
@@ -41,21 +43,37 @@ struct Plan {
     mapping_s: f64,
     refine: Vec<(u64, f64)>,
     crowds: Vec<(u64, f64)>,
+    /// Training: epochs, steps per epoch, level-0 points per batch.
+    train: (usize, usize, usize),
+    /// SOGM evaluation: every n-th usable frame of the validation session.
+    eval_every: usize,
 }
 
 impl Plan {
     fn new(quick: bool) -> Plan {
         if quick {
-            Plan { mapping_s: 20.0, refine: vec![(101, 10.0)], crowds: vec![(201, 10.0), (202, 10.0)] }
+            Plan {
+                mapping_s: 20.0,
+                refine: vec![(101, 10.0)],
+                crowds: vec![(201, 10.0), (202, 10.0)],
+                train: (1, 2, 20_000),
+                eval_every: 20,
+            }
         } else {
             Plan {
                 mapping_s: 120.0,
                 refine: vec![(101, 60.0), (102, 60.0)],
                 crowds: vec![(201, 120.0), (202, 120.0), (203, 120.0), (204, 120.0)],
+                train: DEMO_TRAIN,
+                eval_every: 10,
             }
         }
     }
 }
+
+/// The full demo's training: epochs, steps per epoch, level-0 points per batch (about two
+/// frames; see `TrainConfig::batch_points`).
+const DEMO_TRAIN: (usize, usize, usize) = (4, 50, 40_000);
 
 fn slam_args(
     root: &std::path::Path,
@@ -81,17 +99,22 @@ fn slam_args(
     Wrap::parse_from(argv).args
 }
 
-fn nav_comparison(dir: &Path, quiet: bool) -> Result<()> {
-    use foresee_nav::experiment::{ExperimentConfig, render_stored_trace, trace_path};
-    let methods = ["NoPreds", "LinSOGM", "GtSOGM"].iter().map(|m| m.parse()).collect::<Result<Vec<_>, _>>();
+fn nav_comparison(dir: &Path, checkpoint: Option<&Path>, quiet: bool) -> Result<()> {
+    use foresee_nav::experiment::{ExperimentConfig, render_stored_trace, run_experiment_with, trace_path};
+    let names: &[&str] = if checkpoint.is_some() { &["NoPreds", "DeepSOGM", "GtSOGM"] } else { &["NoPreds", "GtSOGM"] };
+    let methods = names.iter().map(|m| m.parse()).collect::<Result<Vec<_>, _>>();
+    let factory = checkpoint.map(|c| crate::deep::factory(c, 2)).transpose()?;
     let cfg = ExperimentConfig {
         methods: methods.map_err(anyhow::Error::msg)?,
         runs: 2,
         record_traces: true,
+        predictor_id: factory.as_ref().map(|f| f.1.clone()),
         ..ExperimentConfig::default()
     };
     let bar = progress::bar(quiet, (cfg.runs * cfg.methods.len()) as u64, "  navigation runs", "runs");
-    let results = foresee_nav::run_experiment(&cfg, Some(dir), &|p| bar.set_position(p.done as u64))?;
+    let results = run_experiment_with(&cfg, Some(dir), factory.as_ref().map(|f| f.0.as_ref()), &|p| {
+        bar.set_position(p.done as u64)
+    })?;
     bar.finish_and_clear();
     let md = foresee_nav::report::markdown_table(&results);
     foresee_io::atomic::write_bytes_atomic(&dir.join("summary.md"), md.as_bytes())?;
@@ -345,6 +368,121 @@ fn annotation_stage(dataset: &Dataset, mapping: &str, dir: &Path, crowds: &[Stri
     Ok(())
 }
 
+/// Trains the `cpu` network on the annotated crowd sessions but the last, validated on the
+/// last (resumes a partial run; skipped when finished). Returns the training folder.
+fn train_stage(root: &Path, crowds: &[String], dir: &Path, plan: &Plan, quiet: bool) -> Result<PathBuf> {
+    use foresee_net::train::{TrainEvent, TrainOptions, TrainOutcome, files};
+    use foresee_net::train_config::{TrainConfig, TrainState};
+    let (Some(val), Some(_)) = (crowds.last(), crowds.first()) else { bail!("no crowd session to train on") };
+    let train: Vec<String> = crowds[..crowds.len() - 1].to_vec();
+    let (epochs, steps, points) = plan.train;
+    let cfg = TrainConfig {
+        epochs,
+        steps_per_epoch: steps,
+        batch_points: points,
+        checkpoint_every: 1,
+        val_frames: 8,
+        ..TrainConfig::default()
+    };
+    let state_path = dir.join(files::STATE);
+    let state: Option<TrainState> =
+        std::fs::read_to_string(&state_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+    if state.as_ref().is_some_and(|s| s.epoch >= epochs) {
+        println!("  {} exists ({} epochs), skipped", dir.display(), epochs);
+        return Ok(dir.to_path_buf());
+    }
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let opts = TrainOptions {
+        roots: vec![root.to_path_buf()],
+        val_sessions: vec![val.clone()],
+        sessions: train,
+        out: dir.to_path_buf(),
+        resume: state.is_some(),
+        stop: &stop,
+    };
+    let bar = progress::bar(quiet, (epochs * steps) as u64, "  training (cpu preset)", "steps");
+    let t0 = Instant::now();
+    let outcome = foresee_net::train::train(&cfg, &opts, &mut |e| match e {
+        TrainEvent::Ready { start_step, .. } => bar.set_position(start_step),
+        TrainEvent::Step(r) => {
+            bar.set_message(format!("loss {:.4}", r.loss));
+            bar.inc(1);
+        }
+        TrainEvent::Validation(e, ap, _) => {
+            bar.println(format!("  epoch {e}: validation AP Total {:.2} %", 100.0 * ap))
+        }
+        TrainEvent::Checkpoint(_) => {}
+    });
+    bar.finish_and_clear();
+    if outcome? != TrainOutcome::Finished {
+        bail!("training stopped early");
+    }
+    println!("  trained {epochs} × {steps} steps in {:.0} s → {}", t0.elapsed().as_secs_f64(), dir.display());
+    Ok(dir.to_path_buf())
+}
+
+/// The SOGM evaluation of the trained network against the baselines on the validation
+/// session, a prediction GIF in the paper's style, and the training curves, in `dir`.
+fn sogm_stage(dataset: &Dataset, val: &str, checkpoint: &Path, dir: &Path, plan: &Plan, quiet: bool) -> Result<()> {
+    use foresee_net::data::SessionData;
+    use foresee_net::eval::{eval_frames, evaluate};
+    use foresee_net::predict::{PredictOptions, data_config_of, predict_session};
+    let summary = dir.join("summary.md");
+    let model = super::net::load_model(checkpoint, None)?;
+    let data = data_config_of(checkpoint)?;
+    if !summary.exists() {
+        let sd = SessionData::open(dataset, val)?;
+        sd.require_annotations()?;
+        let sessions = vec![sd];
+        let frames = eval_frames(&sessions, &data, &model.config, plan.eval_every, 0);
+        let bar = progress::bar(quiet, frames.len() as u64, "  SOGM evaluation", "frames");
+        let report = evaluate(Some(&model), &sessions, &frames, &data, &model.config, &mut || bar.inc(1))?;
+        bar.finish_and_clear();
+        let md = format!(
+            "Average precision (%) of the dynamic channel on the held-out session {val} ({} frames): the network \
+             (SOGM-net), the t = 0 occupancy held constant (Static), the people's current velocities extrapolated \
+             (LinSOGM, people seen now) and their true future (GtSOGM, people seen then: the ceiling). \
+             \"orig.\" is the original code's AP (precision and recall swapped), to compare with the paper's numbers.\n\n{}",
+            report.frames,
+            report.markdown()
+        );
+        write_json(&dir.join("sogm_eval.json"), &serde_json::to_value(&report)?)?;
+        foresee_io::atomic::write_bytes_atomic(&summary, md.as_bytes())?;
+    }
+    print!("{}", std::fs::read_to_string(&summary).unwrap_or_default());
+    let gif = dir.join("prediction.gif");
+    if !gif.exists() {
+        let sd = SessionData::open(dataset, val)?;
+        let tmp = dir.join("predict");
+        let span = if plan.eval_every >= 20 { [1.0, 2.0] } else { [30.0, 36.0] };
+        let opts =
+            PredictOptions { frame: None, span_s: Some(span), out: tmp.clone(), px_per_cell: 4, gif_delay_cs: 10 };
+        let bar = progress::bar(quiet, 0, "  predicting", "frames");
+        let s = predict_session(&model, &sd, &data, &opts, &mut |d, t| {
+            bar.set_length(t as u64);
+            bar.set_position(d as u64);
+        })?;
+        bar.finish_and_clear();
+        if let Some(g) = s.gif {
+            std::fs::rename(&g, &gif)?;
+        }
+        std::fs::remove_dir_all(&tmp)?;
+    }
+    let curves = checkpoint.join(foresee_net::train::files::CURVES);
+    if curves.exists() {
+        std::fs::copy(&curves, dir.join("training_curves.png"))?;
+    }
+    write_json(
+        &dir.join("captions.json"),
+        &serde_json::json!({
+            "prediction.gif": format!("Predicted SOGMs on {val} in the paper's style: the dynamic channel of every \
+                future step, red (now) to yellow (4 s), over the lidar points; the label's dynamic cells in green."),
+            "training_curves.png": "Training curves: losses per step (log scale) and validation AP per epoch.",
+        }),
+    )?;
+    Ok(())
+}
+
 /// Runs the demo.
 pub fn run(a: DemoArgs) -> Result<()> {
     let start = Instant::now();
@@ -357,7 +495,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     sessions.extend(plan.crowds.iter().map(|&(s, d)| (SessionKind::Crowd, s, d)));
 
     println!("foresee demo → {}", a.out.display());
-    println!("[1/6] recording {} sessions in the Atrium (mapping, refinement, crowds)", sessions.len());
+    println!("[1/8] recording {} sessions in the Atrium (mapping, refinement, crowds)", sessions.len());
     let mut crowd_names = Vec::new();
     for (kind, seed, duration) in sessions {
         let mut opts = RecordOptions::new("atrium", world.clone(), kind, seed, duration);
@@ -377,7 +515,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         }
     }
 
-    println!("[2/6] dataset table (paper Tables II–III columns)");
+    println!("[2/8] dataset table (paper Tables II–III columns)");
     let stats = dataset_stats(&dataset)?;
     let total = SessionStats::total(&stats);
     let table = super::dataset::format_table(&stats, &total);
@@ -389,7 +527,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     foresee_io::atomic::write_bytes_atomic(&dataset_dir.join("table.md"), dataset_markdown(&stats, &total).as_bytes())?;
     write_json(&dataset_dir.join("stats.json"), &serde_json::json!({ "sessions": stats, "total": total }))?;
 
-    println!("[3/6] pictures");
+    println!("[3/8] pictures");
     let pictures = a.out.join("pictures");
     if let Some(name) = crowd_names.first() {
         let session = dataset.session(name)?;
@@ -421,7 +559,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         write_json(&pictures.join("captions.json"), &captions)?;
     }
 
-    println!("[4/6] PointMap: SLAM with loop closure on the mapping session, then localization of a crowd session");
+    println!("[4/8] PointMap: SLAM with loop closure on the mapping session, then localization of a crowd session");
     let mapping = dataset.sessions()?.into_iter().next().unwrap_or_default();
     let map_dir = dataset.map_dir(&mapping);
     let map_ply = map_dir.join("map_update_0001.ply");
@@ -457,14 +595,18 @@ pub fn run(a: DemoArgs) -> Result<()> {
             ground (grey) and permanent (blue; by the map's classif field, else by height), the mapping \
             trajectory (green) and the localized crowd session (red)." }),
     )?;
-    println!("[5/6] automatic annotation: the map of ground + permanent points, then labels for the crowd sessions");
+    println!("[5/8] automatic annotation: the map of ground + permanent points, then labels for the crowd sessions");
     annotation_stage(&dataset, &mapping, &a.out.join("annotation"), &crowd_names, a.quiet)?;
-    println!("  SOGM training and evaluation: not in the demo yet (issues 6, 8)");
-    println!("[6/6] navigation comparison in the Atrium (NoPreds, LinSOGM, GtSOGM)");
+    println!("[6/8] training the network (cpu preset) on the annotated crowd sessions");
+    let checkpoint = train_stage(&root, &crowd_names, &a.out.join("train"), &plan, a.quiet)?;
+    println!("[7/8] SOGM evaluation on the held-out crowd session, against the baselines");
+    let val = crowd_names.last().cloned().unwrap_or_default();
+    sogm_stage(&dataset, &val, &checkpoint, &a.out.join("sogm"), &plan, a.quiet)?;
+    println!("[8/8] navigation comparison in the Atrium (NoPreds, DeepSOGM, GtSOGM)");
     if a.quick {
         println!("  skipped with --quick (run `foresee nav experiment` or the demo without --quick)");
     } else {
-        nav_comparison(&a.out.join("nav"), a.quiet)?;
+        nav_comparison(&a.out.join("nav"), Some(&checkpoint), a.quiet)?;
     }
     let wall_s = start.elapsed().as_secs_f64();
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);

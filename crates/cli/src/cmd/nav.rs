@@ -57,6 +57,12 @@ pub struct ExperimentArgs {
     /// Print the results as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Training folder of the network for DeepSOGM (`foresee train --out DIR`).
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// DeepSOGM predicts every this many lidar frames (1: at 10 Hz; 2: at 5 Hz).
+    #[arg(long, default_value_t = 2)]
+    pub deep_every: usize,
 }
 
 /// Arguments of `nav replay`.
@@ -102,9 +108,14 @@ fn parse_methods(s: &str) -> Result<Vec<Method>> {
 
 fn experiment(a: ExperimentArgs) -> Result<()> {
     let methods = parse_methods(&a.methods)?;
-    if methods.iter().any(|m| m.source == foresee_nav::Source::DeepSogm) {
-        bail!("DeepSOGM needs a trained network, which `foresee nav experiment` cannot load yet (issue 6)");
-    }
+    let deep = methods.iter().any(|m| m.source == foresee_nav::Source::DeepSogm);
+    let factory = match (&a.checkpoint, deep) {
+        (Some(dir), true) => Some(crate::deep::factory(dir, a.deep_every)?),
+        (None, true) => {
+            bail!("DeepSOGM needs a trained network: add --checkpoint DIR (a `foresee train --out` folder)")
+        }
+        _ => None,
+    };
     let (world, world_toml) = if foresee_sim::world::BUILTIN_WORLDS.contains(&a.world.as_str()) {
         (a.world.clone(), None)
     } else {
@@ -123,12 +134,18 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
         seed0: a.seed0,
         threads: a.threads,
         record_traces: a.traces,
+        predictor_id: factory.as_ref().map(|f| f.1.clone()),
         ..ExperimentConfig::default()
     };
     let total = (cfg.runs * cfg.methods.len()) as u64;
     let bar = progress::bar(a.quiet || a.json, total, "navigation runs", "runs");
     let start = std::time::Instant::now();
-    let results = foresee_nav::run_experiment(&cfg, Some(&a.out), &|p| bar.set_position(p.done as u64))?;
+    let results = foresee_nav::experiment::run_experiment_with(
+        &cfg,
+        Some(&a.out),
+        factory.as_ref().map(|f| f.0.as_ref()),
+        &|p| bar.set_position(p.done as u64),
+    )?;
     bar.finish_and_clear();
     let md = report::markdown_table(&results);
     let write = |name: &str, text: &str| {

@@ -118,6 +118,12 @@ pub struct PredictArgs {
     /// Only this frame stamp (e.g. 1735694401.200000).
     #[arg(long)]
     pub frame: Option<String>,
+    /// Only frames from this time, seconds after the session's first frame.
+    #[arg(long, conflicts_with = "frame")]
+    pub from: Option<f64>,
+    /// Only frames up to this time, seconds after the session's first frame.
+    #[arg(long, conflicts_with = "frame")]
+    pub to: Option<f64>,
     /// Output folder (default: <root>/predictions/<session>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -320,7 +326,11 @@ pub fn predict(a: PredictArgs) -> Result<()> {
     let frame =
         a.frame.as_deref().map(str::parse).transpose().map_err(|e: foresee_core::StampError| anyhow::anyhow!(e))?;
     let out = a.out.clone().unwrap_or_else(|| a.root.join("predictions").join(&a.session));
-    let opts = PredictOptions { frame, out: out.clone(), px_per_cell: a.px_per_cell.max(1), gif_delay_cs: 10 };
+    let span_s = match (a.from, a.to) {
+        (None, None) => None,
+        (f, t) => Some([f.unwrap_or(0.0), t.unwrap_or(f64::INFINITY)]),
+    };
+    let opts = PredictOptions { frame, span_s, out: out.clone(), px_per_cell: a.px_per_cell.max(1), gif_delay_cs: 10 };
     let bar = crate::progress::bar(a.quiet, 0, "predict", "frames");
     let s = predict_session(&model, &sd, &data, &opts, &mut |done, total| {
         bar.set_length(total as u64);
