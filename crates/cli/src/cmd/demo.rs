@@ -73,7 +73,7 @@ impl Plan {
 
 /// The full demo's training: epochs, steps per epoch, level-0 points per batch (about two
 /// frames; see `TrainConfig::batch_points`).
-const DEMO_TRAIN: (usize, usize, usize) = (4, 50, 40_000);
+const DEMO_TRAIN: (usize, usize, usize) = (4, 40, 16_000);
 
 fn slam_args(
     root: &std::path::Path,
