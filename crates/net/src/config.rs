@@ -176,13 +176,16 @@ impl NetConfig {
     ///   keeps the 4.8 m receptive field of the 5 levels at 1/16 of the paper's parameters and
     ///   costs ≈ 0.25 s forward+backward per 18k-point frame.
     ///
-    /// Result: 1,148,530 trainable parameters. Measured (quiet run; this shared VM drifts ±30 %):
-    /// forward 0.23 s and
-    /// forward+backward 1.9 s for one 17.9k-point frame, 5.1 s for a batch of 2 (the paper preset:
-    /// 1.4 s and 10.1 s for one frame), i.e. ~5k single-frame steps in 3 h. The brief's target of
-    /// "well under a second" for 6 frames of 10k points is not reachable on flex with 40
-    /// sequential propagation blocks: their per-op overhead alone is ≈ 0.5 s per backward even
-    /// at 16 channels and one resnet. On a GPU (`cuda` feature) that overhead disappears.
+    /// Result: 1,148,530 trainable parameters.
+    ///
+    /// Session 3 measurement (`examples/prop_cost.rs`, quiet 2-core VM, one synthetic frame of
+    /// 17.9k points): burn's `Conv2d`/`BatchNorm` backward on the CPU backend made the
+    /// propagation chain cost ≈ 96 ms per step; the 2D part now runs on rows with
+    /// matrix-product convolutions ([`crate::unet`]), and forward+backward went from 4.95 s to
+    /// 2.47 s per frame (batch of 2: 11.2 → 5.5 s; 1 propagation step instead of 40: 0.84 s, so
+    /// the chain is still two thirds of a step). On the demo's annotated Atrium frames (≈ 7.5k
+    /// points within 8 m after subsampling) a training step of one frame takes ≈ 2.0 s, i.e.
+    /// ≈ 5k steps in 3 h. On a GPU (`cuda` feature) the per-op overhead disappears.
     pub fn cpu() -> Self {
         let mut c = Self::paper();
         c.preset = "cpu".into();

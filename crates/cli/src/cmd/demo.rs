@@ -572,7 +572,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let mut rows = vec![slam_summary(&dataset, &mapping, "SLAM (mapping session)", &map_dir)?];
     let mut trajectories = vec![(map_dir.join("traj_slam.ply"), foresee_viz::Rgb::GREEN)];
     if let Some(name) = crowd_names.first() {
-        let loc_dir = dataset.session(name)?.annotation_dir().join("demo_localization");
+        // beside the demo's other outputs: `annotate` replaces the dataset's annotation folder
+        let loc_dir = a.out.join("slam").join(format!("localization_{name}"));
         if !loc_dir.join("traj_localize.ply").exists() && !loc_dir.join("traj_slam.ply").exists() {
             super::slam::slam(slam_args(&root, name, Some(map_ply.clone()), loc_dir.clone(), a.quiet))?;
         } else {
