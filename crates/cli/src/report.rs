@@ -74,7 +74,7 @@ const SECTIONS: [Section; 6] = [
         title: "Automatic annotation against ground truth",
         about: "Quality of the automatic labels (ground, permanent, movable, dynamic) against the simulator's \
                 ground truth.",
-        missing: "Annotation is not part of the demo yet (`foresee annotate … --eval` evaluates it).",
+        missing: "`foresee demo` annotates the crowd sessions and writes this table in `annotation/` (`foresee annotate … --eval` evaluates any root).",
     },
     Section {
         folder: "sogm",
@@ -82,7 +82,7 @@ const SECTIONS: [Section; 6] = [
         about: "Average precision of the predicted spatiotemporal occupancy grid maps at 1, 2 and 3 s and in \
                 total, for the network and the baselines, and predictions in the paper's style (red now → \
                 yellow at the horizon).",
-        missing: "Training and SOGM evaluation are not part of the demo yet (`foresee train`, `foresee eval`).",
+        missing: "`foresee demo` trains the network and evaluates it in `sogm/` (`foresee train`, `foresee eval sogm`).",
     },
     Section {
         folder: "nav",

@@ -440,15 +440,21 @@ fn demo_quick_ends_with_the_report() {
     for s in ["1. Dataset", "2. Map and localization (PointMap)", "3. Pictures of a crowd session"] {
         assert!(page.contains(&format!(">{s}</h2>")), "{s}");
     }
-    // dataset table, SLAM table, the map, the crowd session's top views (PNG, GIF), the annotation map
+    // dataset table, SLAM table, the map, the crowd session's top views (PNG, GIF), the
+    // annotation map, the training curves and the SOGM prediction GIF
     assert!(page.contains("<td><strong>total</strong></td>"));
     assert!(page.contains("ATE aligned (cm)"));
-    assert_eq!(page.matches("src=\"data:image/png;base64,").count(), 3, "map, crowd top view, annotation map");
-    assert_eq!(page.matches("src=\"data:image/gif;base64,").count(), 1);
-    // with --quick the navigation comparison is skipped, SOGM is not built in yet; the
-    // annotation table is there
-    assert_eq!(page.matches("<strong>Not run.</strong>").count(), 2);
+    assert_eq!(
+        page.matches("src=\"data:image/png;base64,").count(),
+        4,
+        "map, crowd top view, annotation map, training curves"
+    );
+    assert_eq!(page.matches("src=\"data:image/gif;base64,").count(), 2, "crowd top view, SOGM predictions");
+    // with --quick only the navigation comparison is skipped; the annotation and SOGM tables
+    // are there
+    assert_eq!(page.matches("<strong>Not run.</strong>").count(), 1);
     assert!(page.contains("SOGM cover") && page.contains("Dynamic"), "annotation table");
+    assert!(page.contains("SOGM-net") && page.contains("LinSOGM"), "SOGM table");
     let md = std::fs::read_to_string(tmp.path().join("report/report.md")).unwrap();
     assert!(md.contains("](img/slam-map_top.png)"), "{md}");
     assert!(tmp.path().join("report/img/slam-map_top.png").exists());
