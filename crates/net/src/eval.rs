@@ -85,22 +85,27 @@ impl SogmReport {
              |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
         );
         for m in &self.methods {
-            let (a, o) = (self.summary(m, false), self.summary(m, true));
-            s += &format!(
-                "| {} | {} | {} | {} | **{}** | {:.3} | {} | {} | {} | {} |\n",
-                m.name,
-                f(a.ap_1s),
-                f(a.ap_2s),
-                f(a.ap_3s),
-                f(a.total),
-                1000.0 * a.mse,
-                f(o.ap_1s),
-                f(o.ap_2s),
-                f(o.ap_3s),
-                f(o.total)
-            );
+            let [a1, a2, a3, at, mse, o1, o2, o3, ot] = self.cells(m, &f);
+            s += &format!("| {} | {a1} | {a2} | {a3} | **{at}** | {mse} | {o1} | {o2} | {o3} | {ot} |\n", m.name);
         }
         s
+    }
+
+    /// One method's cells, in table order: AP at 1, 2, 3 s and Total (standard), MSE × 1000,
+    /// then the four APs of the original code's variant; APs formatted by `f`.
+    fn cells(&self, m: &MethodScores, f: &dyn Fn(f64) -> String) -> [String; 9] {
+        let (a, o) = (self.summary(m, false), self.summary(m, true));
+        [
+            f(a.ap_1s),
+            f(a.ap_2s),
+            f(a.ap_3s),
+            f(a.total),
+            format!("{:.3}", 1000.0 * a.mse),
+            f(o.ap_1s),
+            f(o.ap_2s),
+            f(o.ap_3s),
+            f(o.total),
+        ]
     }
 
     /// The table as text, APs in percent, MSE × 1000.
@@ -124,21 +129,8 @@ impl SogmReport {
             "Total"
         );
         for m in &self.methods {
-            let a = self.summary(m, false);
-            let o = self.summary(m, true);
-            s += &format!(
-                "{:<10} | {} {} {} {} | {:8.3} |                    {} {} {} {}\n",
-                m.name,
-                f(a.ap_1s),
-                f(a.ap_2s),
-                f(a.ap_3s),
-                f(a.total),
-                1000.0 * a.mse,
-                f(o.ap_1s),
-                f(o.ap_2s),
-                f(o.ap_3s),
-                f(o.total)
-            );
+            let [a1, a2, a3, at, mse, o1, o2, o3, ot] = self.cells(m, &f);
+            s += &format!("{:<10} | {a1} {a2} {a3} {at} | {mse:>8} |                    {o1} {o2} {o3} {ot}\n", m.name);
         }
         if self.frames_without_actors > 0 {
             s += &format!(
