@@ -121,7 +121,7 @@ pub fn factory(checkpoint: &Path, every: usize) -> Result<(Box<PredictorFactory>
     let data = foresee_net::predict::data_config_of(checkpoint)?;
     let weights = checkpoint.join(format!("{}.bpk", foresee_net::train::files::MODEL));
     let bytes = std::fs::read(&weights).with_context(|| format!("reading {}", weights.display()))?;
-    let id = format!("{}:{:016x}:every{every}", model.config.preset, fnv(&bytes));
+    let id = format!("{}:{:016x}:every{every}", model.config.preset, foresee_nav::experiment::fnv64(&bytes));
     let model = Arc::new(model);
     let f = move |ctx: &RunContext<'_>| -> Result<Box<dyn Predictor>, NavError> {
         let raster = Arc::new(StaticRaster::from_world(ctx.world, ctx.config.prediction.geometry.cell_m));
@@ -129,10 +129,6 @@ pub fn factory(checkpoint: &Path, every: usize) -> Result<(Box<PredictorFactory>
         Ok(Box::new(NetPredictor::new((*model).clone(), data.clone(), statics, every)))
     };
     Ok((Box::new(f), id))
-}
-
-fn fnv(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 #[cfg(test)]

@@ -171,14 +171,14 @@ pub struct ExperimentResults {
     pub summaries: Vec<crate::report::MethodSummary>,
 }
 
+/// FNV-1a, 64 bits, of `bytes` (run fingerprints; also the DeepSOGM checkpoint digest).
+pub fn fnv64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
 /// FNV-1a, 64 bits, as 16 hex digits.
 fn fnv_hex(text: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    format!("{:016x}", fnv64(text.as_bytes()))
 }
 
 fn fingerprint(cfg: &ExperimentConfig, nav: &NavConfig, method: Method, seed: u64) -> String {
