@@ -19,7 +19,7 @@ use foresee_nav::{NavError, PredictInput, Predictor};
 use foresee_net::SogmNet;
 use foresee_net::data::DataConfig;
 use foresee_net::data::example::online_cloud;
-use foresee_net::infer::predict_clouds;
+use foresee_net::fast::FastNet;
 use foresee_risk::{Sogm, SogmClass};
 use std::collections::VecDeque;
 use std::path::Path;
@@ -27,7 +27,7 @@ use std::sync::Arc;
 
 /// The network predictor of one run.
 pub struct NetPredictor {
-    model: SogmNet,
+    net: FastNet,
     data: DataConfig,
     statics: StaticChannels,
     every: usize,
@@ -38,7 +38,7 @@ pub struct NetPredictor {
 impl NetPredictor {
     /// A predictor running `model` every `every` frames (1: every frame).
     pub fn new(model: SogmNet, data: DataConfig, statics: StaticChannels, every: usize) -> NetPredictor {
-        NetPredictor { model, data, statics, every: every.max(1), frames: VecDeque::new(), seen: 0 }
+        NetPredictor { net: FastNet::new(&model), data, statics, every: every.max(1), frames: VecDeque::new(), seen: 0 }
     }
 }
 
@@ -95,12 +95,12 @@ impl Predictor for NetPredictor {
             return None;
         }
         let refs: Vec<&[[f64; 3]]> = self.frames.iter().map(Vec::as_slice).collect();
-        let cloud = online_cloud(&refs, input.sensor_xyz, &self.data, &self.model.config);
+        let cloud = online_cloud(&refs, input.sensor_xyz, &self.data, self.net.config());
         // An inference error (e.g. an empty frame) means no prediction this frame; the planner's
         // age limit stops the robot if they keep failing.
-        let p = predict_clouds(&self.model, std::slice::from_ref(&cloud)).ok()?.into_iter().next()?;
+        let p = self.net.predict_clouds(std::slice::from_ref(&cloud)).ok()?.into_iter().next()?;
         let (mut sogm, window) = self.statics.sogm(input);
-        let g = &self.model.config.grid;
+        let g = &self.net.config().grid;
         paste_dynamic(
             &mut sogm,
             &window,

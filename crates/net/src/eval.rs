@@ -7,8 +7,8 @@ use serde::Serialize;
 use crate::baselines::{ActorTrack, gt_sogm, lin_sogm, seen};
 use crate::config::NetConfig;
 use crate::data::{DataConfig, DataResult, Example, SessionData, build_example};
+use crate::fast::FastNet;
 use crate::grid2d::Grid2d;
-use crate::infer::predict_clouds;
 use crate::metrics::PrCounts;
 use crate::model::SogmNet;
 
@@ -208,6 +208,7 @@ pub fn evaluate(
     if model.is_none() {
         accs.remove(0);
     }
+    let fast = model.map(FastNet::new);
     let mut reader = PlyReader::new();
     let mut without = 0;
     for &(s, f) in frames {
@@ -215,8 +216,8 @@ pub fn evaluate(
         let ex: Example = build_example(sd, f, data, net, None, true, &mut reader)?;
         let labels = dynamic_planes(&ex.sogm, plane, n_past + 1, steps);
         let mut i = 0;
-        if let Some(m) = model {
-            let p = predict_clouds(m, std::slice::from_ref(&ex.cloud))?;
+        if let Some(m) = &fast {
+            let p = m.predict_clouds(std::slice::from_ref(&ex.cloud))?;
             let dynp: Vec<f32> = dynamic_planes(&p[0].future, plane, 0, steps).concat();
             accs[0].add(&dynp, &labels);
             i = 1;

@@ -25,6 +25,7 @@ pub mod config;
 pub mod data;
 pub mod error;
 pub mod eval;
+pub mod fast;
 pub mod grid2d;
 pub mod infer;
 pub mod info;

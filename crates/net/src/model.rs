@@ -75,27 +75,60 @@ impl SogmNet {
     /// Runs the network on one batch. The pyramid is validated first; a training step needs
     /// the model on an autodiff device (`Device::flex().autodiff()`), inference `model.valid()`.
     pub fn forward(&self, inputs: &InputPyramid) -> Result<SogmOutput> {
+        self.forward_staged(inputs, &mut |_, _| {})
+    }
+
+    /// [`forward`](Self::forward) with the wall time of each stage (ms, in order: input,
+    /// backbone, projection, 2D gathers, U-Net, init/merged heads, propagation): each stage's
+    /// output is read back before the clock stops, so the times add up to the forward pass.
+    pub fn forward_profiled(&self, inputs: &InputPyramid) -> Result<(SogmOutput, crate::fast::Stages)> {
+        let mut stages = Vec::new();
+        let mut t = std::time::Instant::now();
+        let out = self.forward_staged(inputs, &mut |name, x| {
+            let _ = x.clone().slice([0..1, 0..1]).into_data();
+            stages.push((name, t.elapsed().as_secs_f64() * 1e3));
+            t = std::time::Instant::now();
+        })?;
+        Ok((out, stages))
+    }
+
+    /// The forward pass, calling `mark(stage, output)` at the end of each stage.
+    fn forward_staged(
+        &self,
+        inputs: &InputPyramid,
+        mark: &mut dyn FnMut(&'static str, &Tensor<2>),
+    ) -> Result<SogmOutput> {
         inputs.validate(&self.config)?;
         let device = self.device();
         let n0 = inputs.num_points();
         let x = Tensor::from_data(TensorData::new(inputs.features.clone(), [n0, inputs.in_features]), &device);
+        mark("input", &x);
         let (features, logits_3d) = self.backbone.forward(inputs, x);
+        mark("backbone", &features);
         let grid = project_to_grid(features, &SlotPools::new(inputs));
+        mark("projection", &grid);
         // the 2D part works on rows [B·H·W, C] (see `unet`); the outputs are [B, C, H, W]
         let (b, g) = (inputs.batch, inputs.grid_size);
         let gathers = Gathers::for_unet(b, g, self.config.unet.channels.len(), &device);
+        mark("2D gathers", &grid);
         let mut x = self.unet.forward(Map { x: grid, b, h: g, w: g }, &gathers);
+        mark("U-Net", &x.x);
         let nchw = |t: Tensor<2>| {
             let c = t.dims()[1];
             t.reshape([b, g, g, c]).permute([0, 3, 1, 2])
         };
-        let sogm_init = nchw(self.init_head.forward(x.x.clone()));
-        let sogm_merged = nchw(self.merge_head.forward(x.x.clone()));
+        let init = self.init_head.forward(x.x.clone());
+        let merged = self.merge_head.forward(x.x.clone());
+        mark("init/merged heads", &merged);
+        let (sogm_init, sogm_merged) = (nchw(init), nchw(merged));
         let mut future = Vec::with_capacity(self.propagation.len());
         for (block, head) in self.propagation.iter().zip(&self.future_heads) {
             x = block.forward(x, &gathers);
-            future.push(head.forward(x.x.clone()).reshape([b, g, g, self.config.propagation.num_classes]));
+            future.push(head.forward(x.x.clone()));
         }
+        mark("propagation", &x.x);
+        let classes = self.config.propagation.num_classes;
+        let future = future.into_iter().map(|f| f.reshape([b, g, g, classes])).collect();
         let sogm_future = Tensor::stack::<5>(future, 1).permute([0, 1, 4, 2, 3]);
         Ok(SogmOutput { logits_3d, sogm_init, sogm_merged, sogm_future })
     }

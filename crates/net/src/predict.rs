@@ -19,8 +19,9 @@ use foresee_viz::{Canvas, Rgb, View, save_gif, save_png};
 
 use crate::data::error::io_err;
 use crate::data::{DataConfig, DataError, DataResult, SessionData, build_example, label_frames};
+use crate::fast::FastNet;
 use crate::grid2d::Grid2d;
-use crate::infer::{Prediction, predict_clouds};
+use crate::infer::Prediction;
 use crate::model::SogmNet;
 use crate::npy::write_npy;
 use crate::subsample::Cloud;
@@ -91,13 +92,14 @@ pub fn predict_session(
     let annotated = sd.require_annotations().is_ok();
     let horizon = DataConfig::horizon_s(net);
     let grid = Grid2d::from_config(&net.grid);
+    let fast = FastNet::new(model);
     let mut reader = PlyReader::new();
     let mut summary = PredictSummary::default();
     let mut pictures = Vec::new();
     for (done, &f) in frames.iter().enumerate() {
         let with_labels = annotated && label_frames(sd, f, horizon).is_some();
         let ex = build_example(sd, f, data, net, None, with_labels, &mut reader)?;
-        let p = predict_clouds(model, std::slice::from_ref(&ex.cloud))?.remove(0);
+        let p = fast.predict_clouds(std::slice::from_ref(&ex.cloud))?.remove(0);
         let stem = sd.stamp(f).to_string();
         let (t, g) = (net.propagation.steps, grid.size);
         let mut sogm = p.now.clone();

@@ -13,6 +13,7 @@ use foresee_io::Dataset;
 use foresee_io::ply::PlyReader;
 use foresee_net::data::example::online_cloud;
 use foresee_net::data::{DataConfig, SessionData};
+use foresee_net::fast::FastNet;
 use foresee_net::infer::predict_clouds;
 use foresee_net::{NetConfig, OptimConfig};
 
@@ -34,6 +35,9 @@ pub struct BenchArgs {
     /// Also time training steps (forward + backward + SGD) on one frame.
     #[arg(long)]
     pub train: bool,
+    /// Also print where the online latency goes, stage by stage (medians).
+    #[arg(long)]
+    pub profile: bool,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -84,32 +88,83 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let refs: Vec<&[[f64; 3]]> = frames.iter().map(|f| f.as_slice()).collect();
     let raw_points: usize = frames.iter().map(Vec::len).sum();
     let model = net.init(&Device::flex())?.valid();
-    let mut pre = Vec::new();
-    let mut total = Vec::new();
+    let fast = FastNet::new(&model);
+    // both engines on the same frames, interleaved, so the ratio is fair
+    let (mut pre, mut burn_ms, mut fast_ms) = (Vec::new(), Vec::new(), Vec::new());
     let mut n0 = 0;
     for rep in 0..=a.reps.max(1) {
         let t = Instant::now();
         let cloud = online_cloud(&refs, centre, &data, &net);
-        let t_pre = t.elapsed().as_secs_f64();
-        let p = predict_clouds(&model, std::slice::from_ref(&cloud))?;
-        std::hint::black_box(&p);
+        let t_pre = t.elapsed().as_secs_f64() * 1e3;
         n0 = cloud.points.len();
+        let t = Instant::now();
+        std::hint::black_box(fast.predict_clouds(std::slice::from_ref(&cloud))?);
+        let t_fast = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        std::hint::black_box(predict_clouds(&model, std::slice::from_ref(&cloud))?);
+        let t_burn = t.elapsed().as_secs_f64() * 1e3;
         if rep > 0 {
-            pre.push(t_pre * 1e3);
-            total.push(t.elapsed().as_secs_f64() * 1e3);
+            pre.push(t_pre);
+            fast_ms.push(t_pre + t_fast);
+            burn_ms.push(t_pre + t_burn);
         }
     }
+    let (fast_total, burn_total) = (median(fast_ms), median(burn_ms));
     println!(
         "preset {}: {raw_points} raw points in 3 frames → {n0} points at {} m; online latency (median of {}): {:.1} ms \
-         (crop + subsample {:.1} ms; pyramid + network + sigmoid {:.1} ms); {} rayon threads",
+         with the host engine (crop + subsample {:.1} ms; pyramid + network + sigmoid {:.1} ms), {:.1} ms with burn's \
+         forward (×{:.2}); {} rayon threads",
         a.preset,
         net.backbone.first_subsampling_dl_m,
         a.reps.max(1),
-        median(total.clone()),
+        fast_total,
         median(pre.clone()),
-        median(total) - median(pre),
+        fast_total - median(pre),
+        burn_total,
+        burn_total / fast_total,
         rayon::current_num_threads()
     );
+    if a.profile {
+        let cloud = online_cloud(&refs, centre, &data, &net);
+        let mut rows: Vec<(&'static str, Vec<f64>)> = Vec::new();
+        for rep in 0..=a.reps.max(1) {
+            let t = Instant::now();
+            let pyr = foresee_net::InputPyramid::build(std::slice::from_ref(&cloud), &net)?;
+            let mut stages = vec![("pyramid (neighbours, pools)", t.elapsed().as_secs_f64() * 1e3)];
+            let (out, net_stages) = model.forward_profiled(&pyr)?;
+            stages.extend(net_stages);
+            let t = Instant::now();
+            std::hint::black_box(burn::tensor::activation::sigmoid(out.sogm_future).into_data());
+            stages.push(("sigmoid + read back", t.elapsed().as_secs_f64() * 1e3));
+            if rep == 0 {
+                rows = stages.iter().map(|(n, _)| (*n, Vec::new())).collect();
+                continue;
+            }
+            for (row, (_, ms)) in rows.iter_mut().zip(stages) {
+                row.1.push(ms);
+            }
+        }
+        let mut fast_rows: Vec<(&'static str, Vec<f64>)> = Vec::new();
+        for rep in 0..=a.reps.max(1) {
+            let pyr = foresee_net::InputPyramid::build(std::slice::from_ref(&cloud), &net)?;
+            let (_, stages) = fast.predict_profiled(&pyr)?;
+            if rep == 0 {
+                fast_rows = stages.iter().map(|(n, _)| (*n, Vec::new())).collect();
+                continue;
+            }
+            for (row, (_, ms)) in fast_rows.iter_mut().zip(stages) {
+                row.1.push(ms);
+            }
+        }
+        println!("where the host engine spends its time (median ms of {} runs, {n0} points):", a.reps.max(1));
+        for (name, v) in fast_rows {
+            println!("  {name:<28} {:8.1}", median(v));
+        }
+        println!("where burn's forward spends its time (median ms of {} runs, {n0} points):", a.reps.max(1));
+        for (name, v) in rows {
+            println!("  {name:<28} {:8.1}", median(v));
+        }
+    }
     if a.train {
         let device = Device::flex().autodiff();
         let mut model = net.init(&device)?;

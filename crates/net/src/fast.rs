@@ -1,0 +1,905 @@
+//! A host inference engine for a trained [`SogmNet`]: the same forward pass as
+//! [`SogmNet::forward`] in inference mode, computed on plain `f32` vectors.
+//!
+//! Why: on the CPU, a burn forward pass of the `cpu` preset is a few hundred small tensor
+//! operations (each 2D convolution is a gather, a matrix product, a five-operation batch norm
+//! and an activation, 40 times over for the propagation blocks), and their dispatch and
+//! temporaries cost more than the arithmetic. Here, once per model,
+//! - every batch norm is folded into the weights and bias of the linear map before it
+//!   (inference uses the running statistics: `y = x·(W·s) + (β − μ·s)`, `s = γ/√(σ² + ε)`);
+//! - a KPConv computes its linear influences on the fly and skips the zero ones (most of
+//!   them: a neighbour is within σ of only a few kernel points), accumulating
+//!   `Σ_j h_kj · f_j` per kernel point before one matrix product with the weights;
+//! - a 3×3 convolution gathers its 9 neighbours row block by row block (im2col) before one
+//!   matrix product, so the gathered matrix never exists whole;
+//! - activations are applied in place.
+//!
+//! Work is split into fixed blocks of rows ([`ROWS`]) run in parallel with rayon; every output
+//! row is computed by the same sequence of operations whatever the number of threads, so the
+//! result is bit-identical from 1 to N threads. It equals burn's forward to float rounding
+//! (tests below compare them on the `tiny` and `cpu` presets with trained batch-norm statistics).
+
+use burn::nn::{BatchNorm, Linear};
+use burn::prelude::*;
+use rayon::prelude::*;
+
+use crate::backbone::{ConvBlock, UnaryBlock};
+use crate::error::Result;
+use crate::infer::Prediction;
+use crate::model::SogmNet;
+use crate::pyramid::InputPyramid;
+use crate::subsample::Cloud;
+use crate::unet::{ConvBn, Resnet2d, interpolation_matrix};
+
+/// Named stage times, milliseconds, in order.
+pub type Stages = Vec<(&'static str, f64)>;
+
+/// Rows per parallel task.
+pub const ROWS: usize = 512;
+
+/// `c[m×n] += a[m×k] · b[k×n]`, all row-major and contiguous.
+#[allow(unsafe_code)]
+fn gemm_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n, "gemm_acc: operand too short");
+    if m == 0 || n == 0 || k == 0 {
+        return;
+    }
+    // SAFETY: the assert bounds every element sgemm touches: A is m×k with row stride k, B is
+    // k×n with row stride n, C is m×n with row stride n, all with column stride 1; the three
+    // slices do not alias (two shared borrows and one exclusive borrow).
+    unsafe {
+        matrixmultiply::sgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.as_ptr(),
+            k as isize,
+            1,
+            b.as_ptr(),
+            n as isize,
+            1,
+            1.0,
+            c.as_mut_ptr(),
+            n as isize,
+            1,
+        );
+    }
+}
+
+fn host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().iter::<f32>().collect()
+}
+
+fn lrelu_in_place(x: &mut [f32], slope: f32) {
+    for v in x {
+        if *v < 0.0 {
+            *v *= slope;
+        }
+    }
+}
+
+/// A linear map `[i] → [o]` with bias, batch norm folded in.
+#[derive(Clone, Debug)]
+struct Dense {
+    /// `[i, o]` row-major.
+    w: Vec<f32>,
+    b: Vec<f32>,
+    i: usize,
+    o: usize,
+    /// LeakyReLU slope applied after, if any.
+    slope: Option<f32>,
+}
+
+impl Dense {
+    /// `w` `[i, o]` (+ `bias`), then `bn`, then the activation.
+    fn fold(
+        w: Vec<f32>,
+        i: usize,
+        o: usize,
+        bias: Option<Vec<f32>>,
+        bn: Option<&BatchNorm>,
+        slope: Option<f64>,
+    ) -> Self {
+        let mut w = w;
+        let mut b = bias.unwrap_or_else(|| vec![0.0; o]);
+        if let Some(bn) = bn {
+            let gamma = host(bn.gamma.val());
+            let beta = host(bn.beta.val());
+            let mean = host(bn.running_mean.value());
+            let var = host(bn.running_var.value());
+            for c in 0..o {
+                let s = gamma[c] / (var[c] + bn.epsilon as f32).sqrt();
+                for r in 0..i {
+                    w[r * o + c] *= s;
+                }
+                b[c] = (b[c] - mean[c]) * s + beta[c];
+            }
+        }
+        Self { w, b, i, o, slope: slope.map(|s| s as f32) }
+    }
+
+    fn linear(l: &Linear, bn: Option<&BatchNorm>, slope: Option<f64>) -> Self {
+        let [i, o] = l.weight.val().dims();
+        Self::fold(host(l.weight.val()), i, o, l.bias.as_ref().map(|b| host(b.val())), bn, slope)
+    }
+
+    fn unary(u: &UnaryBlock) -> Self {
+        Self::linear(&u.linear, u.bn.as_ref(), u.slope)
+    }
+
+    /// Output rows `r0..` of this map on `src` into `out` (`[rows, o]`): bias, product,
+    /// activation.
+    fn block(&self, src: Src<'_>, r0: usize, out: &mut [f32]) {
+        let done = match self.o {
+            3 => narrow::<3>(src, r0, out, self),
+            4 => narrow::<4>(src, r0, out, self),
+            8 => narrow::<8>(src, r0, out, self),
+            16 => narrow::<16>(src, r0, out, self),
+            32 => narrow::<32>(src, r0, out, self),
+            _ => false,
+        };
+        if done {
+            return;
+        }
+        // wide maps: a packed GEMM on the (gathered) input rows
+        let rows = out.len() / self.o;
+        let gathered;
+        let a: &[f32] = match src {
+            Src::Rows { x, c } => &x[r0 * c..(r0 + rows) * c],
+            grid => {
+                let (x, c) = grid.data();
+                let mut buf = vec![0.0f32; rows * self.i];
+                let mut segs = [(0usize, 0usize); 9];
+                for (ri, row) in buf.chunks_exact_mut(self.i).enumerate() {
+                    let n = grid.segments(r0 + ri, &mut segs);
+                    for &(start, at) in &segs[..n] {
+                        row[at..at + c].copy_from_slice(&x[start..start + c]);
+                    }
+                }
+                gathered = buf;
+                &gathered
+            }
+        };
+        for r in out.chunks_exact_mut(self.o) {
+            r.copy_from_slice(&self.b);
+        }
+        gemm_acc(rows, self.i, self.o, a, &self.w, out);
+        if let Some(s) = self.slope {
+            lrelu_in_place(out, s);
+        }
+    }
+
+    /// The map on `n` rows of `src`.
+    fn run(&self, src: Src<'_>, n: usize) -> Vec<f32> {
+        let mut out = vec![0.0f32; n * self.o];
+        out.par_chunks_mut(ROWS * self.o).enumerate().for_each(|(blk, o)| self.block(src, blk * ROWS, o));
+        out
+    }
+
+    /// `[n, i] → [n, o]`.
+    fn apply(&self, x: &[f32]) -> Vec<f32> {
+        self.run(Src::Rows { x, c: self.i }, x.len() / self.i)
+    }
+
+    /// `[n, i] → [n, o]`, each output row from `fill(row, buffer)` filling the `i` inputs.
+    fn apply_gathered(&self, n: usize, fill: impl Fn(usize, &mut [f32]) + Sync) -> Vec<f32> {
+        let mut out = vec![0.0f32; n * self.o];
+        out.par_chunks_mut(ROWS * self.o).enumerate().for_each(|(blk, o)| {
+            let rows = o.len() / self.o;
+            let mut a = vec![0.0f32; rows * self.i];
+            for (r, row) in a.chunks_mut(self.i).enumerate() {
+                fill(blk * ROWS + r, row);
+            }
+            self.block(Src::Rows { x: &a, c: self.i }, 0, o);
+        });
+        out
+    }
+}
+
+/// Where the input rows of a linear map come from.
+#[derive(Clone, Copy, Debug)]
+enum Src<'a> {
+    /// Row r is `x[r·c .. (r+1)·c]`.
+    Rows { x: &'a [f32], c: usize },
+    /// A `k×k` (1 or 3) convolution at stride `s` on a `[b·h·w, c]` map: output row r is the
+    /// concatenation of its taps (zero outside), giving `ho × wo` outputs per map.
+    Grid { x: &'a [f32], c: usize, h: usize, w: usize, s: usize, ho: usize, wo: usize, k3: bool },
+}
+
+impl<'a> Src<'a> {
+    /// The source values and the length of one segment.
+    fn data(&self) -> (&'a [f32], usize) {
+        match *self {
+            Src::Rows { x, c } | Src::Grid { x, c, .. } => (x, c),
+        }
+    }
+
+    /// The non-zero parts of input row `r`: `(first value in x, first input index)` of each
+    /// segment (one segment of `c` values for rows and 1×1 maps, up to 9 for 3×3 ones).
+    #[inline(always)]
+    fn segments(&self, r: usize, out: &mut [(usize, usize); 9]) -> usize {
+        match *self {
+            Src::Rows { c, .. } => {
+                out[0] = (r * c, 0);
+                1
+            }
+            Src::Grid { c, h, w, s, ho, wo, k3, .. } => {
+                let (bi, rr, cc) = (r / (ho * wo), (r / wo) % ho, r % wo);
+                if !k3 {
+                    out[0] = (((bi * h + rr * s) * w + cc * s) * c, 0);
+                    return 1;
+                }
+                let mut n = 0;
+                for dy in 0..3 {
+                    let y = (rr * s + dy).wrapping_sub(1);
+                    if y >= h {
+                        continue;
+                    }
+                    for dx in 0..3 {
+                        let xx = (cc * s + dx).wrapping_sub(1);
+                        if xx < w {
+                            out[n] = (((bi * h + y) * w + xx) * c, (dy * 3 + dx) * c);
+                            n += 1;
+                        }
+                    }
+                }
+                n
+            }
+        }
+    }
+}
+
+/// A linear map to N outputs, row by row with the N accumulators in registers (a packed GEMM
+/// spends more time packing than multiplying at these widths). With AVX2 when the CPU has it.
+fn narrow<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[allow(unsafe_code)]
+        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function enables.
+        unsafe {
+            narrow_avx2::<N>(src, r0, out, d)
+        };
+        return true;
+    }
+    narrow_kernel::<N>(src, r0, out, d);
+    true
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn narrow_avx2<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) {
+    narrow_kernel::<N>(src, r0, out, d);
+}
+
+#[inline(always)]
+fn narrow_kernel<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) {
+    let bias: [f32; N] = d.b.as_slice().try_into().unwrap_or([0.0; N]);
+    let (x, c) = src.data();
+    let mut segs = [(0usize, 0usize); 9];
+    for (ri, orow) in out.chunks_exact_mut(N).enumerate() {
+        let mut acc = bias;
+        let n = src.segments(r0 + ri, &mut segs);
+        for &(start, at) in &segs[..n] {
+            let seg = &x[start..start + c];
+            let w = &d.w[at * N..(at + c) * N];
+            for (&av, wrow) in seg.iter().zip(w.chunks_exact(N)) {
+                let wrow: &[f32; N] = wrow.try_into().unwrap_or(&[0.0; N]);
+                for j in 0..N {
+                    acc[j] += av * wrow[j];
+                }
+            }
+        }
+        if let Some(s) = d.slope {
+            for v in &mut acc {
+                if *v < 0.0 {
+                    *v *= s;
+                }
+            }
+        }
+        orow.copy_from_slice(&acc);
+    }
+}
+
+/// One KPConv with its batch norm folded in, and the activation.
+#[derive(Clone, Debug)]
+struct Kp {
+    /// Kernel point coordinates by axis, in groups of 8 lanes (padding far away: no influence).
+    kernel: Vec<[[f32; 8]; 3]>,
+    /// Kernel points.
+    k: usize,
+    inv_extent: f32,
+    cin: usize,
+    dense: Dense,
+}
+
+impl Kp {
+    fn new(block: &ConvBlock, slope: f64) -> Self {
+        let conv = &block.conv;
+        let k = conv.kernel_points.len();
+        let (cin, cout) = (conv.in_channels, conv.out_channels);
+        let mut kernel = vec![[[1e9f32; 8]; 3]; k.div_ceil(8)];
+        for (i, p) in conv.kernel_points.iter().enumerate() {
+            for (axis, &v) in p.iter().enumerate() {
+                kernel[i / 8][axis][i % 8] = v;
+            }
+        }
+        Self {
+            kernel,
+            k,
+            inv_extent: 1.0 / conv.extent_m,
+            cin,
+            dense: Dense::fold(host(conv.weight.val()), k * cin, cout, None, Some(&block.bn), Some(slope)),
+        }
+    }
+
+    /// Queries `q` with `slots` neighbour rows each into `support` (shadow ≥ support.len()),
+    /// support features `x` `[N, cin]` → `[M, cout]`.
+    fn apply(&self, x: &[f32], q: &[[f32; 3]], support: &[[f32; 3]], rows: &[u32], slots: usize) -> Vec<f32> {
+        self.dense.apply_gathered(q.len(), |m, acc| {
+            let nb = Neighbours { x, q: q[m], support, rows: &rows[m * slots..(m + 1) * slots] };
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                #[allow(unsafe_code)]
+                // SAFETY: the CPU has AVX2 (checked just above), the only feature enabled.
+                unsafe {
+                    kp_accumulate_avx2(self, &nb, acc)
+                };
+                return;
+            }
+            kp_accumulate(self, &nb, acc);
+        })
+    }
+}
+
+/// One query of a KPConv: its position, its neighbour rows and the support features.
+struct Neighbours<'a> {
+    x: &'a [f32],
+    q: [f32; 3],
+    support: &'a [[f32; 3]],
+    rows: &'a [u32],
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn kp_accumulate_avx2(kp: &Kp, nb: &Neighbours<'_>, acc: &mut [f32]) {
+    kp_accumulate(kp, nb, acc);
+}
+
+/// `acc[k·cin + c] = Σ_j h_k(p_j − q) · f_j[c]`, with the linear influences of all kernel
+/// points computed 8 lanes at a time and only the non-zero ones accumulated.
+#[inline(always)]
+fn kp_accumulate(kp: &Kp, nb: &Neighbours<'_>, acc: &mut [f32]) {
+    let cin = kp.cin;
+    acc.fill(0.0);
+    let q = nb.q;
+    for &j in nb.rows {
+        let Some(p) = nb.support.get(j as usize) else { continue };
+        let rel = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+        let f = &nb.x[j as usize * cin..(j as usize + 1) * cin];
+        for (g, [kx, ky, kz]) in kp.kernel.iter().enumerate() {
+            let mut h = [0.0f32; 8];
+            for i in 0..8 {
+                let (dx, dy, dz) = (rel[0] - kx[i], rel[1] - ky[i], rel[2] - kz[i]);
+                h[i] = dx * dx + dy * dy + dz * dz;
+            }
+            for v in &mut h {
+                *v = v.sqrt();
+            }
+            for v in &mut h {
+                let t = 1.0 - *v * kp.inv_extent;
+                *v = if t > 0.0 { t } else { 0.0 };
+            }
+            for (i, &hv) in h.iter().enumerate() {
+                let kk = g * 8 + i;
+                if hv > 0.0 && kk < kp.k {
+                    for (a, v) in acc[kk * cin..(kk + 1) * cin].iter_mut().zip(f) {
+                        *a += hv * v;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Max over each query's neighbour rows, a shadow row counting as 0.
+fn max_pool(x: &[f32], c: usize, n: usize, rows: &[u32], slots: usize, queries: usize) -> Vec<f32> {
+    let mut out = vec![0.0f32; queries * c];
+    out.par_chunks_mut(c).enumerate().for_each(|(m, o)| {
+        let mut first = true;
+        for &j in &rows[m * slots..(m + 1) * slots] {
+            let j = j as usize;
+            let f: &[f32] = if j < n { &x[j * c..(j + 1) * c] } else { &[] };
+            for (ch, v) in o.iter_mut().enumerate() {
+                let val = f.get(ch).copied().unwrap_or(0.0);
+                if first || val > *v {
+                    *v = val;
+                }
+            }
+            first = false;
+        }
+    });
+    out
+}
+
+#[derive(Clone, Debug)]
+struct Block3d {
+    unary1: Option<Dense>,
+    conv: Kp,
+    unary2: Option<Dense>,
+    shortcut: Option<Dense>,
+    simple: bool,
+    strided: bool,
+    slope: f32,
+}
+
+/// A 2D convolution (k = 1 or 3, stride s) with its batch norm folded in.
+#[derive(Clone, Debug)]
+struct Conv2 {
+    kernel: usize,
+    stride: usize,
+    dense: Dense,
+}
+
+/// A 2D map as rows `[B·H·W, C]`.
+#[derive(Clone, Debug)]
+struct Rows {
+    x: Vec<f32>,
+    b: usize,
+    h: usize,
+    w: usize,
+    c: usize,
+}
+
+fn out_size(n: usize, s: usize) -> usize {
+    (n - 1) / s + 1
+}
+
+impl Conv2 {
+    fn new(cb: &ConvBn, slope: Option<f64>) -> Self {
+        Self {
+            kernel: cb.conv.kernel,
+            stride: cb.conv.stride,
+            dense: Dense::linear(&cb.conv.linear, Some(&cb.bn), slope),
+        }
+    }
+
+    fn apply(&self, m: &Rows) -> Rows {
+        let s = self.stride;
+        let (ho, wo) = (out_size(m.h, s), out_size(m.w, s));
+        let x = if self.kernel == 1 && s == 1 {
+            self.dense.apply(&m.x)
+        } else {
+            let (x, c, h, w, k3) = (m.x.as_slice(), m.c, m.h, m.w, self.kernel == 3);
+            self.dense.run(Src::Grid { x, c, h, w, s, ho, wo, k3 }, m.b * ho * wo)
+        };
+        Rows { x, b: m.b, h: ho, w: wo, c: self.dense.o }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Res2 {
+    reduce: Conv2,
+    conv: Conv2,
+    expand: Conv2,
+    shortcut: Option<Conv2>,
+    slope: f32,
+}
+
+impl Res2 {
+    fn new(r: &Resnet2d) -> Self {
+        let s = Some(r.slope);
+        Self {
+            reduce: Conv2::new(&r.reduce, s),
+            conv: Conv2::new(&r.conv, s),
+            expand: Conv2::new(&r.expand, None),
+            shortcut: r.shortcut.as_ref().map(|c| Conv2::new(c, None)),
+            slope: r.slope as f32,
+        }
+    }
+
+    fn apply(&self, x: &Rows) -> Rows {
+        let h = self.expand.apply(&self.conv.apply(&self.reduce.apply(x)));
+        let mut y = h;
+        let short = self.shortcut.as_ref().map(|s| s.apply(x));
+        let s = short.as_ref().map_or(&x.x, |s| &s.x);
+        let slope = self.slope;
+        y.x.par_chunks_mut(ROWS * y.c).zip(s.par_chunks(ROWS * y.c)).for_each(|(a, b)| {
+            for (v, w) in a.iter_mut().zip(b) {
+                let t = *v + w;
+                *v = if t < 0.0 { t * slope } else { t };
+            }
+        });
+        y
+    }
+}
+
+/// Bilinear upsampling with aligned corners (as [`crate::unet::upsample_bilinear`]).
+fn upsample(m: &Rows, oh: usize, ow: usize) -> Rows {
+    let taps = |n_out: usize, n_in: usize| -> Vec<[(usize, f32); 2]> {
+        let mat = interpolation_matrix(n_out, n_in);
+        (0..n_out)
+            .map(|i| {
+                let row = &mat[i * n_in..(i + 1) * n_in];
+                let mut t = [(0usize, 0.0f32); 2];
+                let mut k = 0;
+                for (j, &v) in row.iter().enumerate() {
+                    if v != 0.0 && k < 2 {
+                        t[k] = (j, v);
+                        k += 1;
+                    }
+                }
+                t
+            })
+            .collect()
+    };
+    let (ty, tx) = (taps(oh, m.h), taps(ow, m.w));
+    let c = m.c;
+    let mut out = vec![0.0f32; m.b * oh * ow * c];
+    out.par_chunks_mut(ow * c).enumerate().for_each(|(row, o)| {
+        let (bi, r) = (row / oh, row % oh);
+        // rows first (as the matrix product ah · x), then columns
+        let mut tmp = vec![0.0f32; m.w * c];
+        for &(j, f) in &ty[r] {
+            let src = &m.x[(bi * m.h + j) * m.w * c..(bi * m.h + j + 1) * m.w * c];
+            for (t, v) in tmp.iter_mut().zip(src) {
+                *t += f * v;
+            }
+        }
+        for (col, dst) in o.chunks_mut(c).enumerate() {
+            for &(j, f) in &tx[col] {
+                for (d, v) in dst.iter_mut().zip(&tmp[j * c..(j + 1) * c]) {
+                    *d += f * v;
+                }
+            }
+        }
+    });
+    Rows { x: out, b: m.b, h: oh, w: ow, c }
+}
+
+/// Concatenates the channels of two equal-size row sets: `[a | b]`.
+fn concat(a: &[f32], ca: usize, b: &[f32], cb: usize) -> Vec<f32> {
+    let n = a.len() / ca.max(1);
+    let mut out = vec![0.0f32; n * (ca + cb)];
+    out.par_chunks_mut(ca + cb).enumerate().for_each(|(r, o)| {
+        o[..ca].copy_from_slice(&a[r * ca..(r + 1) * ca]);
+        o[ca..].copy_from_slice(&b[r * cb..(r + 1) * cb]);
+    });
+    out
+}
+
+/// A trained network ready for host inference. Build it once with [`FastNet::new`] (it copies
+/// the weights: rebuild it after training further).
+#[derive(Clone, Debug)]
+pub struct FastNet {
+    config: crate::NetConfig,
+    encoder: Vec<Block3d>,
+    decoder: Vec<Dense>,
+    head_mlp: Dense,
+    head_softmax: Dense,
+    unet_levels: Vec<Vec<Res2>>,
+    unet_decoder: Vec<Conv2>,
+    init_head: Dense,
+    propagation: Vec<Vec<Res2>>,
+    future_heads: Vec<Dense>,
+}
+
+impl FastNet {
+    /// Copies `model`'s weights, folding batch norms (inference statistics).
+    pub fn new(model: &SogmNet) -> Self {
+        let slope = model.config.backbone.leaky_relu_slope;
+        let bb = &model.backbone;
+        let encoder = bb
+            .encoder
+            .iter()
+            .map(|b| Block3d {
+                unary1: b.unary1.as_ref().map(Dense::unary),
+                conv: Kp::new(b, b.slope),
+                unary2: b.unary2.as_ref().map(Dense::unary),
+                shortcut: b.shortcut.as_ref().map(Dense::unary),
+                simple: b.simple,
+                strided: b.strided,
+                slope: b.slope as f32,
+            })
+            .collect();
+        Self {
+            config: model.config.clone(),
+            encoder,
+            decoder: bb.decoder.iter().map(Dense::unary).collect(),
+            head_mlp: Dense::unary(&bb.head_mlp),
+            head_softmax: Dense::unary(&bb.head_softmax),
+            unet_levels: model.unet.levels.iter().map(|l| l.iter().map(Res2::new).collect()).collect(),
+            unet_decoder: model.unet.decoder.iter().map(|c| Conv2::new(c, Some(slope))).collect(),
+            init_head: Dense::linear(&model.init_head, None, None),
+            propagation: model.propagation.iter().map(|p| p.resnets.iter().map(Res2::new).collect()).collect(),
+            future_heads: model.future_heads.iter().map(|h| Dense::linear(h, None, None)).collect(),
+        }
+    }
+
+    /// The config of the network.
+    pub fn config(&self) -> &crate::NetConfig {
+        &self.config
+    }
+
+    /// Builds the pyramid of `clouds` and predicts them as one batch (as
+    /// [`crate::infer::predict_clouds`]).
+    pub fn predict_clouds(&self, clouds: &[Cloud]) -> Result<Vec<Prediction>> {
+        let pyr = InputPyramid::build(clouds, &self.config)?;
+        self.predict_pyramid(&pyr)
+    }
+
+    /// Level-0 decoder features `[N0, ffd]` and 3D logits `[N0, classes]`.
+    fn backbone(&self, pyr: &InputPyramid) -> (Vec<f32>, Vec<f32>) {
+        let nl = pyr.levels.len();
+        let lv0 = &pyr.levels[0];
+        let b0 = &self.encoder[0];
+        let mut x = b0.conv.apply(&pyr.features, &lv0.points, &lv0.points, &lv0.neighbors, lv0.neighbors_k);
+        let mut skips = Vec::with_capacity(nl - 1);
+        for l in 1..nl {
+            let below = &pyr.levels[l - 1];
+            let here = &pyr.levels[l];
+            let strided = &self.encoder[2 * l - 1];
+            let prev = std::mem::take(&mut x);
+            x = self.block3d(strided, &prev, &here.points, &below.points, &below.pools, below.pools_k);
+            skips.push(prev);
+            let rb = &self.encoder[2 * l];
+            x = self.block3d(rb, &x, &here.points, &here.points, &here.neighbors, here.neighbors_k);
+        }
+        for (d, l) in (0..nl - 1).rev().enumerate() {
+            let lv = &pyr.levels[l];
+            let coarse_n = pyr.levels[l + 1].points.len();
+            let c = x.len() / coarse_n.max(1);
+            let skip = &skips[l];
+            let cs = skip.len() / lv.points.len().max(1);
+            let dense = &self.decoder[d];
+            x = dense.apply_gathered(lv.points.len(), |r, row| {
+                let j = lv.upsamples[r] as usize;
+                if j < coarse_n {
+                    row[..c].copy_from_slice(&x[j * c..(j + 1) * c]);
+                } else {
+                    row[..c].fill(0.0);
+                }
+                row[c..].copy_from_slice(&skip[r * cs..(r + 1) * cs]);
+            });
+        }
+        let logits = self.head_softmax.apply(&self.head_mlp.apply(&x));
+        (x, logits)
+    }
+
+    fn block3d(&self, b: &Block3d, x: &[f32], q: &[[f32; 3]], s: &[[f32; 3]], rows: &[u32], slots: usize) -> Vec<f32> {
+        let h_in;
+        let h_src = match &b.unary1 {
+            Some(u) => {
+                h_in = u.apply(x);
+                &h_in
+            }
+            None => x,
+        };
+        let mut h = b.conv.apply(h_src, q, s, rows, slots);
+        if b.simple {
+            return h;
+        }
+        if let Some(u) = &b.unary2 {
+            h = u.apply(&h);
+        }
+        let cin = x.len() / s.len().max(1);
+        let pooled;
+        let short: &[f32] = if b.strided {
+            pooled = max_pool(x, cin, s.len(), rows, slots, q.len());
+            &pooled
+        } else {
+            x
+        };
+        let projected;
+        let short = match &b.shortcut {
+            Some(u) => {
+                projected = u.apply(short);
+                &projected
+            }
+            None => short,
+        };
+        let slope = b.slope;
+        for (v, w) in h.iter_mut().zip(short) {
+            let t = *v + w;
+            *v = if t < 0.0 { t * slope } else { t };
+        }
+        h
+    }
+
+    /// Predicts a built pyramid (as [`crate::infer::predict_pyramid`]).
+    pub fn predict_pyramid(&self, pyr: &InputPyramid) -> Result<Vec<Prediction>> {
+        self.predict_staged(pyr, &mut |_| {})
+    }
+
+    /// [`predict_pyramid`](Self::predict_pyramid) with the wall time of each stage (ms, in
+    /// order: backbone, projection, U-Net, propagation, outputs).
+    pub fn predict_profiled(&self, pyr: &InputPyramid) -> Result<(Vec<Prediction>, Stages)> {
+        let mut stages = Vec::new();
+        let mut t = std::time::Instant::now();
+        let out = self.predict_staged(pyr, &mut |name| {
+            stages.push((name, t.elapsed().as_secs_f64() * 1e3));
+            t = std::time::Instant::now();
+        })?;
+        Ok((out, stages))
+    }
+
+    fn predict_staged(&self, pyr: &InputPyramid, mark: &mut dyn FnMut(&'static str)) -> Result<Vec<Prediction>> {
+        pyr.validate(&self.config)?;
+        let (features, logits) = self.backbone(pyr);
+        mark("backbone");
+        let n0 = pyr.num_points();
+        let c = features.len() / n0.max(1);
+        // projection: per cell the max over its points and 0
+        let (b, g) = (pyr.batch, pyr.grid_size);
+        let k = pyr.grid_pools_k.max(1);
+        let mut grid = vec![0.0f32; b * g * g * c];
+        grid.par_chunks_mut(c).enumerate().for_each(|(cell, o)| {
+            for &p in pyr.grid_pools.get(cell * k..(cell + 1) * k).unwrap_or(&[]) {
+                let p = p as usize;
+                if p < n0 {
+                    for (v, f) in o.iter_mut().zip(&features[p * c..(p + 1) * c]) {
+                        *v = v.max(*f);
+                    }
+                }
+            }
+        });
+        mark("projection");
+        let mut x = Rows { x: grid, b, h: g, w: g, c };
+        let mut skips = Vec::new();
+        for level in &self.unet_levels {
+            for blk in level {
+                x = blk.apply(&x);
+            }
+            skips.push(x.clone());
+        }
+        skips.pop();
+        for (d, skip) in skips.into_iter().rev().enumerate() {
+            let up = upsample(&x, skip.h, skip.w);
+            let cat = Rows { x: concat(&up.x, up.c, &skip.x, skip.c), c: up.c + skip.c, ..skip };
+            x = self.unet_decoder[d].apply(&cat);
+        }
+        mark("U-Net");
+        let classes = self.init_head.o;
+        let hw = g * g;
+        let now_rows = self.init_head.apply(&x.x);
+        let steps = self.propagation.len();
+        let mut future = vec![0.0f32; b * steps * classes * hw];
+        for (t, (blocks, head)) in self.propagation.iter().zip(&self.future_heads).enumerate() {
+            for blk in blocks {
+                x = blk.apply(&x);
+            }
+            let rows = head.apply(&x.x);
+            for bi in 0..b {
+                for cl in 0..classes {
+                    let dst = &mut future[((bi * steps + t) * classes + cl) * hw..][..hw];
+                    for (cell, d) in dst.iter_mut().enumerate() {
+                        *d = sigmoid(rows[(bi * hw + cell) * classes + cl]);
+                    }
+                }
+            }
+        }
+        mark("propagation");
+        let ncls = logits.len() / n0.max(1);
+        let labels: Vec<u8> = logits
+            .chunks(ncls.max(1))
+            .map(|row| {
+                let mut best = 0;
+                for (i, &v) in row.iter().enumerate() {
+                    if v > row[best] {
+                        best = i;
+                    }
+                }
+                (best + 1).clamp(1, 4) as u8
+            })
+            .collect();
+        let mut off = 0;
+        let out = (0..b)
+            .map(|bi| {
+                let mut now = vec![0.0f32; classes * hw];
+                for cl in 0..classes {
+                    for cell in 0..hw {
+                        now[cl * hw + cell] = sigmoid(now_rows[(bi * hw + cell) * classes + cl]);
+                    }
+                }
+                let n = pyr.levels[0].lengths[bi];
+                let p = Prediction {
+                    now,
+                    future: future[bi * steps * classes * hw..(bi + 1) * steps * classes * hw].to_vec(),
+                    labels_3d: labels[off..off + n].to_vec(),
+                };
+                off += n;
+                p
+            })
+            .collect::<Vec<_>>();
+        mark("outputs");
+        Ok(out)
+    }
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::infer::predict_pyramid;
+    use crate::synthetic::Scene;
+    use crate::{NetConfig, OptimConfig};
+    use burn::optim::GradientsParams;
+    use burn::tensor::activation::sigmoid as tsig;
+
+    /// A network whose batch norms have non-trivial running statistics and affine parameters
+    /// (two SGD steps from the init), in inference mode.
+    fn trained(config: &NetConfig, clouds: &[Cloud]) -> SogmNet {
+        let device = Device::flex().autodiff();
+        let mut model = config.init(&device).unwrap();
+        let mut optim = OptimConfig::default().init();
+        let pyr = InputPyramid::build(clouds, config).unwrap();
+        for _ in 0..2 {
+            let out = model.forward(&pyr).unwrap();
+            let loss = tsig(out.sogm_future).mean() + tsig(out.sogm_init).mean() + out.logits_3d.mean();
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optim.step(0.05, model, grads);
+        }
+        model.valid()
+    }
+
+    fn worst(a: &[f32], b: &[f32]) -> f32 {
+        assert_eq!(a.len(), b.len());
+        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+    }
+
+    fn compare(config: &NetConfig, batch: usize) {
+        let clouds: Vec<Cloud> =
+            (0..batch).map(|b| Scene::random(b as u64 + 3, 5.0).cloud(30_000, b as u64, config)).collect();
+        let model = trained(config, &clouds);
+        let pyr = InputPyramid::build(&clouds, config).unwrap();
+        let reference = predict_pyramid(&model, &pyr).unwrap();
+        let fast = FastNet::new(&model).predict_pyramid(&pyr).unwrap();
+        assert_eq!(reference.len(), fast.len());
+        for (r, f) in reference.iter().zip(&fast) {
+            assert!(worst(&r.now, &f.now) < 2e-4, "now: {}", worst(&r.now, &f.now));
+            assert!(worst(&r.future, &f.future) < 2e-4, "future: {}", worst(&r.future, &f.future));
+            let same = r.labels_3d.iter().zip(&f.labels_3d).filter(|(a, b)| a == b).count();
+            assert!(same as f64 >= 0.995 * r.labels_3d.len() as f64, "labels {same}/{}", r.labels_3d.len());
+            // the outputs are not trivially constant
+            let spread =
+                f.future.iter().fold(0.0f32, |m, v| m.max(*v)) - f.future.iter().fold(1.0f32, |m, v| m.min(*v));
+            assert!(spread > 1e-3, "spread {spread}");
+        }
+    }
+
+    #[test]
+    fn equals_burn_forward_tiny_batch_of_two() {
+        compare(&NetConfig::preset("tiny").unwrap(), 2);
+    }
+
+    #[test]
+    fn equals_burn_forward_cpu_preset() {
+        compare(&NetConfig::cpu(), 1);
+    }
+
+    /// Widths that take the packed-GEMM paths everywhere (3×3 convolutions with 64 and 128
+    /// channels, 5 and 7 output widths that have no narrow kernel).
+    #[test]
+    fn equals_burn_forward_wide_and_odd_widths() {
+        let mut config = NetConfig::preset("tiny").unwrap();
+        config.unet.channels = vec![256, 512];
+        config.propagation.num_classes = 5;
+        config.backbone.num_classes = 7;
+        compare(&config, 1);
+    }
+
+    #[test]
+    fn same_bits_on_one_and_two_threads() {
+        let config = NetConfig::preset("tiny").unwrap();
+        let clouds = vec![Scene::random(9, 5.0).cloud(20_000, 1, &config)];
+        let fast = FastNet::new(&trained(&config, &clouds));
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let a = one.install(|| fast.predict_clouds(&clouds).unwrap());
+        let b = two.install(|| fast.predict_clouds(&clouds).unwrap());
+        assert_eq!(a, b);
+    }
+}
