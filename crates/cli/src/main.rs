@@ -52,6 +52,9 @@ enum Command {
     /// Navigation experiments in the simulator, replays and encounter metrics.
     #[command(subcommand)]
     Nav(cmd::nav::NavCommand),
+    /// The paper's studies that train several networks (lifelong learning, Table IV).
+    #[command(subcommand)]
+    Experiment(cmd::lifelong::ExperimentCommand),
     /// Rebuild the demo's report (DIR/report/index.html and report.md) from a demo folder.
     Report(report::ReportArgs),
     /// Show the resolved configuration.
@@ -83,5 +86,6 @@ fn run(cli: Cli) -> Result<()> {
         Command::Slam(a) => cmd::slam::slam(a),
         Command::Register(a) => cmd::slam::register(a),
         Command::Report(a) => report::run(a),
+        Command::Experiment(c) => cmd::lifelong::run(c),
     }
 }

@@ -148,7 +148,7 @@ fn nav_comparison(dir: &Path, checkpoint: Option<&Path>, quiet: bool) -> Result<
     Ok(())
 }
 
-fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
+pub(super) fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
     foresee_io::atomic::write_bytes_atomic(path, serde_json::to_string_pretty(v)?.as_bytes())?;
     Ok(())
 }
@@ -291,7 +291,13 @@ const ANNOTATION_MAP: &str = "annotation_map";
 
 /// Map build (mapping + refinement sessions), annotation of the crowd sessions and the
 /// evaluation of the labels against the simulator's truth, as `dir/summary.{md,json}`.
-fn annotation_stage(dataset: &Dataset, mapping: &str, dir: &Path, crowds: &[String], quiet: bool) -> Result<()> {
+pub(super) fn annotation_stage(
+    dataset: &Dataset,
+    mapping: &str,
+    dir: &Path,
+    crowds: &[String],
+    quiet: bool,
+) -> Result<()> {
     use foresee_annotate::{
         AnnotateConfig, AnnotateOptions, LoadedMap, MapBuildConfig, MapBuildOptions, SessionOutcome, annotate_sessions,
         build_map, evaluate_session,
@@ -371,8 +377,7 @@ fn annotation_stage(dataset: &Dataset, mapping: &str, dir: &Path, crowds: &[Stri
 /// Trains the `cpu` network on the annotated crowd sessions but the last, validated on the
 /// last (resumes a partial run; skipped when finished). Returns the training folder.
 fn train_stage(root: &Path, crowds: &[String], dir: &Path, plan: &Plan, quiet: bool) -> Result<PathBuf> {
-    use foresee_net::train::{TrainEvent, TrainOptions, TrainOutcome, files};
-    use foresee_net::train_config::{TrainConfig, TrainState};
+    use foresee_net::train_config::TrainConfig;
     let (Some(val), Some(_)) = (crowds.last(), crowds.first()) else { bail!("no crowd session to train on") };
     let train: Vec<String> = crowds[..crowds.len() - 1].to_vec();
     let (epochs, steps, points) = plan.train;
@@ -384,25 +389,43 @@ fn train_stage(root: &Path, crowds: &[String], dir: &Path, plan: &Plan, quiet: b
         val_frames: 8,
         ..TrainConfig::default()
     };
+    train_run(&cfg, vec![root.to_path_buf()], train, vec![val.clone()], dir, "training (cpu preset)", quiet)?;
+    Ok(dir.to_path_buf())
+}
+
+/// Trains `cfg` on `sessions` of `roots` into `dir`, validated on `val`, with a progress bar:
+/// resumes a partial run, skips a finished one (its `train_state.json` at `cfg.epochs`).
+pub(super) fn train_run(
+    cfg: &foresee_net::train_config::TrainConfig,
+    roots: Vec<PathBuf>,
+    sessions: Vec<String>,
+    val: Vec<String>,
+    dir: &Path,
+    label: &str,
+    quiet: bool,
+) -> Result<()> {
+    use foresee_net::train::{TrainEvent, TrainOptions, TrainOutcome, files};
+    use foresee_net::train_config::TrainState;
+    let (epochs, steps) = (cfg.epochs, cfg.steps_per_epoch);
     let state_path = dir.join(files::STATE);
     let state: Option<TrainState> =
         std::fs::read_to_string(&state_path).ok().and_then(|t| serde_json::from_str(&t).ok());
     if state.as_ref().is_some_and(|s| s.epoch >= epochs) {
         println!("  {} exists ({} epochs), skipped", dir.display(), epochs);
-        return Ok(dir.to_path_buf());
+        return Ok(());
     }
     let stop = std::sync::atomic::AtomicBool::new(false);
     let opts = TrainOptions {
-        roots: vec![root.to_path_buf()],
-        val_sessions: vec![val.clone()],
-        sessions: train,
+        roots,
+        val_sessions: val,
+        sessions,
         out: dir.to_path_buf(),
         resume: state.is_some(),
         stop: &stop,
     };
-    let bar = progress::bar(quiet, (epochs * steps) as u64, "  training (cpu preset)", "steps");
+    let bar = progress::bar(quiet, (epochs * steps) as u64, &format!("  {label}"), "steps");
     let t0 = Instant::now();
-    let outcome = foresee_net::train::train(&cfg, &opts, &mut |e| match e {
+    let outcome = foresee_net::train::train(cfg, &opts, &mut |e| match e {
         TrainEvent::Ready { start_step, .. } => bar.set_position(start_step),
         TrainEvent::Step(r) => {
             bar.set_message(format!("loss {:.4}", r.loss));
@@ -418,7 +441,7 @@ fn train_stage(root: &Path, crowds: &[String], dir: &Path, plan: &Plan, quiet: b
         bail!("training stopped early");
     }
     println!("  trained {epochs} × {steps} steps in {:.0} s → {}", t0.elapsed().as_secs_f64(), dir.display());
-    Ok(dir.to_path_buf())
+    Ok(())
 }
 
 /// The SOGM evaluation of the trained network against the baselines on the validation

@@ -1,0 +1,418 @@
+//! `foresee experiment lifelong`: the paper's lifelong-learning study (Table IV) in our
+//! simulator. The `cpu` network is trained, with the same budget and seed each time, on
+//! growing sets of annotated sessions of one world (A1, A12, A123, A1234: the Atrium), then
+//! with a second world added (A+H: the Hall), then with a third source mixed in at 20, 50 and
+//! 80 % of the sampled frames (S: the Atrium with a denser, faster crowd, playing the role of
+//! the paper's simulated data). Each network is evaluated on the held-out session of each
+//! world; the table has the layout of the paper's Table IV.
+//!
+//! Every source is a dataset root of its own under `--out` (recorded, mapped and annotated
+//! like the demo's data), every row a training folder under `runs/`; finished parts are
+//! skipped, so the experiment resumes after an interruption.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, bail};
+use clap::{Args, Subcommand};
+use foresee_io::Dataset;
+use foresee_net::data::SessionData;
+use foresee_net::eval::{SogmReport, eval_frames, evaluate};
+use foresee_net::predict::data_config_of;
+use foresee_net::train_config::TrainConfig;
+use foresee_record::{RecordOptions, SessionKind, record_session};
+use foresee_sim::builtin_world;
+use serde::{Deserialize, Serialize};
+
+use super::demo::{annotation_stage, train_run, write_json};
+use crate::progress;
+
+/// `experiment` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// Lifelong learning (paper Table IV): more and more diverse data → better predictions.
+    Lifelong(LifelongArgs),
+}
+
+/// Arguments of `experiment lifelong`.
+#[derive(Debug, Args)]
+pub struct LifelongArgs {
+    /// Output folder: one dataset root per source, one training folder per row, the table.
+    #[arg(long, default_value = "out/lifelong")]
+    pub out: PathBuf,
+    /// Tiny sessions and a few training steps (minutes; for a smoke test, not for results).
+    #[arg(long)]
+    pub quick: bool,
+    /// Training epochs of every row (default 12; --quick 1).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Steps per epoch (default 50; --quick 2).
+    #[arg(long)]
+    pub steps_per_epoch: Option<usize>,
+    /// Evaluate every n-th usable frame of the validation sessions (default 10; --quick 20).
+    #[arg(long)]
+    pub eval_every: Option<usize>,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the table as JSON on stdout (the Markdown table is written either way).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One data source: a world, its crowd, and the sessions recorded in it.
+struct Source {
+    key: &'static str,
+    label: &'static str,
+    world: &'static str,
+    seed: u64,
+    density: f64,
+    speed_factor: f64,
+    mapping_s: f64,
+    refine_s: Vec<f64>,
+    crowd_s: Vec<f64>,
+    /// Length of the held-out session, s (none: a training-only source).
+    val_s: Option<f64>,
+}
+
+fn sources(quick: bool) -> Vec<Source> {
+    let (m, r, c, v) = if quick { (20.0, 10.0, 10.0, 10.0) } else { (120.0, 60.0, 120.0, 60.0) };
+    let atrium_crowds = if quick { 2 } else { 4 };
+    vec![
+        Source {
+            key: "A",
+            label: "Atrium",
+            world: "atrium",
+            seed: 300,
+            density: 0.14,
+            speed_factor: 1.0,
+            mapping_s: m,
+            refine_s: vec![r; if quick { 1 } else { 2 }],
+            crowd_s: vec![c; atrium_crowds],
+            val_s: Some(v),
+        },
+        Source {
+            key: "H",
+            label: "Hall",
+            world: "hall",
+            seed: 400,
+            density: 0.14,
+            speed_factor: 1.0,
+            mapping_s: m,
+            refine_s: vec![r],
+            crowd_s: vec![c; 2],
+            val_s: Some(v),
+        },
+        Source {
+            key: "S",
+            label: "Atrium, dense fast crowd (0.20 /m², speeds ×1.3)",
+            world: "atrium",
+            seed: 500,
+            density: 0.20,
+            speed_factor: 1.3,
+            mapping_s: if quick { m } else { 90.0 },
+            refine_s: vec![r],
+            crowd_s: vec![c; 2],
+            val_s: None,
+        },
+    ]
+}
+
+/// The annotated sessions of one source.
+struct Prepared {
+    root: PathBuf,
+    train: Vec<String>,
+    val: Option<String>,
+}
+
+/// Records, maps and annotates a source (each part skipped when it exists).
+fn prepare(src: &Source, root: &Path, quiet: bool) -> Result<Prepared> {
+    let dataset = Dataset::create(root)?;
+    let world = builtin_world(src.world)?;
+    let mut plan: Vec<(SessionKind, u64, f64)> = vec![(SessionKind::Mapping, src.seed, src.mapping_s)];
+    plan.extend(src.refine_s.iter().enumerate().map(|(i, &d)| (SessionKind::Refinement, src.seed + 1 + i as u64, d)));
+    plan.extend(src.crowd_s.iter().enumerate().map(|(i, &d)| (SessionKind::Crowd, src.seed + 10 + i as u64, d)));
+    if let Some(v) = src.val_s {
+        plan.push((SessionKind::Crowd, src.seed + 30, v));
+    }
+    let (mut mapping, mut crowds) = (String::new(), Vec::new());
+    for (kind, seed, duration) in plan {
+        let mut opts = RecordOptions::new(src.world, world.clone(), kind, seed, duration);
+        opts.furniture_seed = seed;
+        if kind == SessionKind::Crowd {
+            opts.density_per_m2 = Some(src.density);
+            let c = &mut opts.sim.crowd;
+            c.max_speed_mean_mps *= src.speed_factor;
+            c.max_speed_clamp_mps[1] *= src.speed_factor;
+        }
+        let name = opts.session_name();
+        let bar = progress::bar(quiet, 0, &format!("  {} {name} ({kind:?})", src.key), "frames");
+        let s = record_session(&dataset, &opts, &mut |done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        })?;
+        bar.finish_and_clear();
+        if s.recorded {
+            println!("  {} {name} {kind:?}: {} frames, {} people", src.key, s.frames, s.actors);
+        }
+        match kind {
+            SessionKind::Mapping => mapping = name,
+            SessionKind::Crowd => crowds.push(name),
+            SessionKind::Refinement => {}
+        }
+    }
+    annotation_stage(&dataset, &mapping, &root.join("annotation"), &crowds, quiet)?;
+    let val = src.val_s.and_then(|_| crowds.pop());
+    Ok(Prepared { root: root.to_path_buf(), train: crowds, val })
+}
+
+/// One row of the table: which sessions of which sources, and their shares.
+#[derive(Clone, Debug, PartialEq)]
+struct Row {
+    name: String,
+    /// Per source index: the number of its training sessions used (0: none).
+    take: Vec<usize>,
+    /// Shares of the used sources, in source order (empty: equal).
+    shares: Vec<f64>,
+}
+
+/// A1, A12, …, A+H, then A+H with S mixed in at 20, 50 and 80 %.
+fn rows(counts: &[usize]) -> Vec<Row> {
+    let (a, h, s) = (counts[0], counts[1], counts[2]);
+    let mut out: Vec<Row> = (1..=a)
+        .map(|n| Row {
+            name: format!("A{}", (1..=n).map(|i| i.to_string()).collect::<String>()),
+            take: vec![n, 0, 0],
+            shares: Vec::new(),
+        })
+        .collect();
+    out.push(Row { name: "A+H".into(), take: vec![a, h, 0], shares: Vec::new() });
+    for pct in [20u32, 50, 80] {
+        let x = f64::from(pct) / 100.0;
+        out.push(Row {
+            name: format!("A+H+S {pct} %"),
+            take: vec![a, h, s],
+            shares: vec![(1.0 - x) / 2.0, (1.0 - x) / 2.0, x],
+        });
+    }
+    out
+}
+
+/// AP (%) of the network on one world's validation session.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+struct Scores {
+    ap_1s: f64,
+    ap_2s: f64,
+    ap_3s: f64,
+    total: f64,
+}
+
+/// A finished row.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct RowResult {
+    name: String,
+    sessions: usize,
+    /// Per validation world (source label), the network's scores.
+    worlds: Vec<(String, Scores)>,
+    /// The same for the baselines of the first row (LinSOGM, GtSOGM), for reference.
+    #[serde(default)]
+    baselines: Vec<(String, Vec<(String, Scores)>)>,
+}
+
+fn scores(report: &SogmReport, method: &str) -> Option<Scores> {
+    let m = report.methods.iter().find(|m| m.name == method)?;
+    let s = report.summary(m, false);
+    Some(Scores { ap_1s: 100.0 * s.ap_1s, ap_2s: 100.0 * s.ap_2s, ap_3s: 100.0 * s.ap_3s, total: 100.0 * s.total })
+}
+
+fn markdown(results: &[RowResult], worlds: &[String], cfg: &TrainConfig) -> String {
+    let mut md = format!(
+        "Lifelong learning (paper Table IV, in our simulator): the `cpu` network trained {} × {} steps \
+         (same seed) on each set of sessions, AP (%) of the dynamic channel on the held-out session of each \
+         world. A = Atrium (Flow2), H = Hall (Flow2), S = Atrium with a denser, faster crowd mixed in at the \
+         given share of the sampled frames.\n\n| Training data | Sessions |",
+        cfg.epochs, cfg.steps_per_epoch
+    );
+    for w in worlds {
+        md += &format!(" {w} AP@1s | AP@2s | AP@3s | Total |");
+    }
+    md += "\n|---|---:|";
+    md += &"---:|".repeat(4 * worlds.len());
+    md += "\n";
+    let cells = |list: &[(String, Scores)]| -> String {
+        worlds
+            .iter()
+            .map(|w| match list.iter().find(|(n, _)| n == w) {
+                Some((_, s)) => format!(" {:.1} | {:.1} | {:.1} | {:.1} |", s.ap_1s, s.ap_2s, s.ap_3s, s.total),
+                None => " - | - | - | - |".into(),
+            })
+            .collect()
+    };
+    for r in results {
+        md += &format!("| {} | {} |{}\n", r.name, r.sessions, cells(&r.worlds));
+    }
+    if let Some(first) = results.first() {
+        for (name, list) in &first.baselines {
+            md += &format!("| *{name}* | - |{}\n", cells(list));
+        }
+    }
+    md
+}
+
+/// Runs the experiment.
+pub fn run(c: ExperimentCommand) -> Result<()> {
+    let ExperimentCommand::Lifelong(a) = c;
+    let quick = a.quick;
+    let cfg = TrainConfig {
+        epochs: a.epochs.unwrap_or(if quick { 1 } else { 12 }),
+        steps_per_epoch: a.steps_per_epoch.unwrap_or(if quick { 2 } else { 50 }),
+        batch_points: 20_000,
+        max_batch_frames: 1,
+        checkpoint_every: 2,
+        val_frames: 4,
+        ..TrainConfig::default()
+    };
+    let every = a.eval_every.unwrap_or(if quick { 20 } else { 10 });
+    let srcs = sources(quick);
+    println!("foresee experiment lifelong → {}", a.out.display());
+    println!("[1/3] data: {} sources (recorded, mapped and annotated; skipped when present)", srcs.len());
+    let mut prepared = Vec::new();
+    for s in &srcs {
+        println!("  {} = {}", s.key, s.label);
+        prepared.push(prepare(s, &a.out.join(s.world_dir()), a.quiet)?);
+    }
+    let counts: Vec<usize> = prepared.iter().map(|p| p.train.len()).collect();
+    let mut val: Vec<(String, SessionData)> = Vec::new();
+    for (s, p) in srcs.iter().zip(&prepared) {
+        if let Some(v) = &p.val {
+            let sd = SessionData::open(&Dataset::open(&p.root)?, v)?;
+            sd.require_annotations()?;
+            val.push((s.label.to_string(), sd));
+        }
+    }
+    let worlds: Vec<String> = val.iter().map(|(w, _)| w.clone()).collect();
+    let table = rows(&counts);
+    println!("[2/3] training {} networks ({} × {} steps each)", table.len(), cfg.epochs, cfg.steps_per_epoch);
+    let mut results: Vec<RowResult> = Vec::new();
+    for (i, row) in table.iter().enumerate() {
+        let dir = a.out.join("runs").join(format!("{:02}_{}", i, slug(&row.name)));
+        let result_path = dir.join("lifelong.json");
+        if let Some(r) = std::fs::read_to_string(&result_path).ok().and_then(|t| serde_json::from_str(&t).ok()) {
+            println!("  {}: exists, skipped", row.name);
+            results.push(r);
+            continue;
+        }
+        let mut roots = Vec::new();
+        let mut sessions = Vec::new();
+        let mut shares = Vec::new();
+        let mut val_names = Vec::new();
+        for (k, p) in prepared.iter().enumerate() {
+            let n = row.take[k].min(p.train.len());
+            if n == 0 {
+                continue;
+            }
+            roots.push(p.root.clone());
+            val_names.extend(p.val.clone());
+            sessions.extend(p.train[..n].iter().cloned());
+            if !row.shares.is_empty() {
+                shares.push(row.shares[k]);
+            }
+        }
+        if roots.is_empty() {
+            bail!("row {}: no training session", row.name);
+        }
+        let mut rcfg = cfg.clone();
+        rcfg.sampler.shares = shares;
+        println!("  {} ({} sessions)", row.name, sessions.len());
+        train_run(&rcfg, roots, sessions.clone(), val_names, &dir, &format!("training {}", row.name), a.quiet)?;
+        let model = super::net::load_model(&dir, None)?;
+        let data = data_config_of(&dir)?;
+        let mut worlds_scores = Vec::new();
+        let mut baselines: Vec<(String, Vec<(String, Scores)>)> =
+            ["LinSOGM", "GtSOGM"].iter().map(|m| ((*m).to_string(), Vec::new())).collect();
+        for (w, sd) in &val {
+            let list = std::slice::from_ref(sd);
+            let frames = eval_frames(list, &data, &model.config, every, 0);
+            let bar = progress::bar(a.quiet, frames.len() as u64, &format!("  evaluating on {w}"), "frames");
+            let report = evaluate(Some(&model), list, &frames, &data, &model.config, &mut || bar.inc(1))?;
+            bar.finish_and_clear();
+            if let Some(s) = scores(&report, "SOGM-net") {
+                worlds_scores.push((w.clone(), s));
+            }
+            for (m, l) in &mut baselines {
+                if let Some(s) = scores(&report, m) {
+                    l.push((w.clone(), s));
+                }
+            }
+        }
+        let r = RowResult { name: row.name.clone(), sessions: sessions.len(), worlds: worlds_scores, baselines };
+        write_json(&result_path, &serde_json::to_value(&r)?)?;
+        results.push(r);
+    }
+    println!("[3/3] table");
+    let md = markdown(&results, &worlds, &cfg);
+    foresee_io::atomic::write_bytes_atomic(&a.out.join("table.md"), md.as_bytes())?;
+    let json = serde_json::json!({ "epochs": cfg.epochs, "steps_per_epoch": cfg.steps_per_epoch, "rows": results });
+    write_json(&a.out.join("table.json"), &json)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&json)?);
+    } else {
+        print!("{md}");
+    }
+    println!("table: {}", a.out.join("table.md").display());
+    Ok(())
+}
+
+impl Source {
+    fn world_dir(&self) -> String {
+        format!("data_{}", self.key)
+    }
+}
+
+fn slug(name: &str) -> String {
+    name.chars()
+        .filter_map(|c| {
+            if c.is_ascii_alphanumeric() {
+                Some(c)
+            } else if c == '+' {
+                Some('p')
+            } else {
+                None
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_follow_table_iv() {
+        let r = rows(&[4, 2, 2]);
+        let names: Vec<&str> = r.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(names, ["A1", "A12", "A123", "A1234", "A+H", "A+H+S 20 %", "A+H+S 50 %", "A+H+S 80 %"]);
+        assert_eq!(r[2].take, vec![3, 0, 0]);
+        assert_eq!(r[4].take, vec![4, 2, 0]);
+        assert!(r[4].shares.is_empty());
+        for (row, x) in r[5..].iter().zip([0.2, 0.5, 0.8]) {
+            assert!((row.shares[2] - x).abs() < 1e-12);
+            assert!((row.shares.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+        let slugs: std::collections::HashSet<String> = r.iter().map(|r| slug(&r.name)).collect();
+        assert_eq!(slugs.len(), r.len(), "row folders must differ");
+    }
+
+    #[test]
+    fn markdown_has_one_column_group_per_world() {
+        let s = Scores { ap_1s: 10.0, ap_2s: 5.0, ap_3s: 2.5, total: 7.31 };
+        let r = RowResult {
+            name: "A1".into(),
+            sessions: 1,
+            worlds: vec![("Atrium".into(), s)],
+            baselines: vec![("LinSOGM".into(), vec![("Hall".into(), s)])],
+        };
+        let md = markdown(&[r], &["Atrium".into(), "Hall".into()], &TrainConfig::default());
+        assert!(md.contains("| A1 | 1 | 10.0 | 5.0 | 2.5 | 7.3 | - | - | - | - |"), "{md}");
+        assert!(md.contains("| *LinSOGM* | - | - | - | - | - | 10.0 | 5.0 | 2.5 | 7.3 |"), "{md}");
+    }
+}
