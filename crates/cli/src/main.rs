@@ -52,6 +52,9 @@ enum Command {
     /// Navigation experiments in the simulator, replays and encounter metrics.
     #[command(subcommand)]
     Nav(cmd::nav::NavCommand),
+    /// Export a session for 3D viewers (PLY: labelled points, trajectory, SOGM in space-time).
+    #[command(subcommand)]
+    Export(cmd::export::ExportCommand),
     /// The paper's studies that train several networks (lifelong learning, Table IV).
     #[command(subcommand)]
     Experiment(cmd::lifelong::ExperimentCommand),
@@ -87,5 +90,6 @@ fn run(cli: Cli) -> Result<()> {
         Command::Register(a) => cmd::slam::register(a),
         Command::Report(a) => report::run(a),
         Command::Experiment(c) => cmd::lifelong::run(c),
+        Command::Export(c) => cmd::export::run(c),
     }
 }

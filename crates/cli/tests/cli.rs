@@ -147,6 +147,36 @@ fn demo_quick_runs_and_resumes() {
     assert!(dir.path().join("train/model.bpk").exists());
     assert!(std::fs::read(dir.path().join("sogm/prediction.gif")).unwrap().starts_with(b"GIF89a"));
 
+    // the annotated validation session (the newest) as a PLY for 3D viewers, with the SOGM
+    let mut runs: Vec<String> = std::fs::read_dir(dir.path().join("data/runs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    runs.sort();
+    let ply = dir.path().join("export.ply");
+    let out = foresee()
+        .args(["export", "ply"])
+        .arg(dir.path().join("data"))
+        .arg(runs.last().unwrap())
+        .args(["--every", "20", "--sogm-threshold", "0.0", "--checkpoint"])
+        .arg(dir.path().join("train"))
+        .arg("--out")
+        .arg(&ply)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(text.contains("coloured by label") && text.contains("SOGM cells"), "{text}");
+    let bytes = std::fs::read(&ply).unwrap();
+    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(600)]).into_owned();
+    let vertices: usize =
+        head.split("element vertex ").nth(1).unwrap().split_whitespace().next().unwrap().parse().unwrap();
+    let edges: usize = head.split("element edge ").nth(1).unwrap().split_whitespace().next().unwrap().parse().unwrap();
+    let body = bytes.len() - head.find("end_header\n").unwrap() - "end_header\n".len();
+    assert_eq!(body, vertices * 15 + edges * 8, "{head}");
+    // every cell of every step is drawn at threshold 0: 40 × 95 × 95 SOGM points at least
+    assert!(vertices > 40 * 95 * 95 && edges > 10, "{vertices} vertices, {edges} edges");
+
     // DeepSOGM in the closed loop with that network: it needs --checkpoint, then runs
     let nav = dir.path().join("nav_deep");
     let world = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/small_room.toml");

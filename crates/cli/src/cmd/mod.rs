@@ -4,6 +4,7 @@ pub mod annotate;
 pub mod config;
 pub mod dataset;
 pub mod demo;
+pub mod export;
 pub mod lifelong;
 pub mod nav;
 pub mod net;
