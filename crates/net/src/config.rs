@@ -244,6 +244,9 @@ impl NetConfig {
         if b.num_kernel_points < 2 {
             return bad("backbone.num_kernel_points", "needs the centre point and at least one more");
         }
+        if b.num_kernel_points > crate::fast::MAX_KERNEL_POINTS {
+            return bad("backbone.num_kernel_points", "at most 64 (the host inference engine's limit)");
+        }
         let positive = [
             ("backbone.first_subsampling_dl_m", b.first_subsampling_dl_m),
             ("backbone.conv_radius", b.conv_radius),

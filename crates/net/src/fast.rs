@@ -71,11 +71,16 @@ fn host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data().iter::<f32>().collect()
 }
 
+/// LeakyReLU for a slope in [0, 1]: `max(x, s·x)`, branch-free (signs are random here, so a
+/// branch mispredicts half the time).
+#[inline(always)]
+fn lrelu(x: f32, slope: f32) -> f32 {
+    x.max(x * slope)
+}
+
 fn lrelu_in_place(x: &mut [f32], slope: f32) {
     for v in x {
-        if *v < 0.0 {
-            *v *= slope;
-        }
+        *v = lrelu(*v, slope);
     }
 }
 
@@ -278,28 +283,43 @@ fn narrow_kernel<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &D
     let (x, c) = src.data();
     let mut segs = [(0usize, 0usize); 9];
     for (ri, orow) in out.chunks_exact_mut(N).enumerate() {
-        let mut acc = bias;
+        // two accumulators (even and odd inputs) halve the chain of dependent additions
+        let (mut acc, mut odd) = (bias, [0.0f32; N]);
         let n = src.segments(r0 + ri, &mut segs);
         for &(start, at) in &segs[..n] {
             let seg = &x[start..start + c];
             let w = &d.w[at * N..(at + c) * N];
-            for (&av, wrow) in seg.iter().zip(w.chunks_exact(N)) {
-                let wrow: &[f32; N] = wrow.try_into().unwrap_or(&[0.0; N]);
+            let mut pairs = seg.chunks_exact(2).zip(w.chunks_exact(2 * N));
+            for (a2, w2) in &mut pairs {
+                let (w0, w1) = w2.split_at(N);
+                let w0: &[f32; N] = w0.try_into().unwrap_or(&[0.0; N]);
+                let w1: &[f32; N] = w1.try_into().unwrap_or(&[0.0; N]);
+                for j in 0..N {
+                    acc[j] += a2[0] * w0[j];
+                    odd[j] += a2[1] * w1[j];
+                }
+            }
+            if c % 2 == 1 {
+                let (av, wrow) = (seg[c - 1], &w[(c - 1) * N..c * N]);
                 for j in 0..N {
                     acc[j] += av * wrow[j];
                 }
             }
         }
+        for j in 0..N {
+            acc[j] += odd[j];
+        }
         if let Some(s) = d.slope {
             for v in &mut acc {
-                if *v < 0.0 {
-                    *v *= s;
-                }
+                *v = lrelu(*v, s);
             }
         }
         orow.copy_from_slice(&acc);
     }
 }
+
+/// Most kernel points per KPConv (the paper uses 15; `NetConfig::validate` enforces it).
+pub const MAX_KERNEL_POINTS: usize = 64;
 
 /// One KPConv with its batch norm folded in, and the activation.
 #[derive(Clone, Debug)]
@@ -367,36 +387,39 @@ fn kp_accumulate_avx2(kp: &Kp, nb: &Neighbours<'_>, acc: &mut [f32]) {
 }
 
 /// `acc[k·cin + c] = Σ_j h_k(p_j − q) · f_j[c]`, with the linear influences of all kernel
-/// points computed 8 lanes at a time and only the non-zero ones accumulated.
+/// points computed 8 lanes at a time, and accumulated without branches (which kernel points
+/// reach a neighbour is unpredictable; a zero influence adds zero).
 #[inline(always)]
 fn kp_accumulate(kp: &Kp, nb: &Neighbours<'_>, acc: &mut [f32]) {
     let cin = kp.cin;
     acc.fill(0.0);
     let q = nb.q;
+    let mut h = [0.0f32; MAX_KERNEL_POINTS];
     for &j in nb.rows {
         let Some(p) = nb.support.get(j as usize) else { continue };
         let rel = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
         let f = &nb.x[j as usize * cin..(j as usize + 1) * cin];
-        for (g, [kx, ky, kz]) in kp.kernel.iter().enumerate() {
-            let mut h = [0.0f32; 8];
+        for ([kx, ky, kz], hg) in kp.kernel.iter().zip(h.chunks_exact_mut(8)) {
+            let mut d2 = [0.0f32; 8];
             for i in 0..8 {
-                let (dx, dy, dz) = (rel[0] - kx[i], rel[1] - ky[i], rel[2] - kz[i]);
-                h[i] = dx * dx + dy * dy + dz * dz;
+                let d = rel[0] - kx[i];
+                d2[i] = d * d;
             }
-            for v in &mut h {
-                *v = v.sqrt();
+            for i in 0..8 {
+                let d = rel[1] - ky[i];
+                d2[i] += d * d;
             }
-            for v in &mut h {
-                let t = 1.0 - *v * kp.inv_extent;
-                *v = if t > 0.0 { t } else { 0.0 };
+            for i in 0..8 {
+                let d = rel[2] - kz[i];
+                d2[i] += d * d;
             }
-            for (i, &hv) in h.iter().enumerate() {
-                let kk = g * 8 + i;
-                if hv > 0.0 && kk < kp.k {
-                    for (a, v) in acc[kk * cin..(kk + 1) * cin].iter_mut().zip(f) {
-                        *a += hv * v;
-                    }
-                }
+            for i in 0..8 {
+                hg[i] = (1.0 - d2[i].sqrt() * kp.inv_extent).max(0.0);
+            }
+        }
+        for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..kp.k]) {
+            for (a, v) in a.iter_mut().zip(f) {
+                *a += hv * v;
             }
         }
     }
@@ -507,7 +530,7 @@ impl Res2 {
         y.x.par_chunks_mut(ROWS * y.c).zip(s.par_chunks(ROWS * y.c)).for_each(|(a, b)| {
             for (v, w) in a.iter_mut().zip(b) {
                 let t = *v + w;
-                *v = if t < 0.0 { t * slope } else { t };
+                *v = lrelu(t, slope);
             }
         });
         y
@@ -701,7 +724,7 @@ impl FastNet {
         let slope = b.slope;
         for (v, w) in h.iter_mut().zip(short) {
             let t = *v + w;
-            *v = if t < 0.0 { t * slope } else { t };
+            *v = lrelu(t, slope);
         }
         h
     }
