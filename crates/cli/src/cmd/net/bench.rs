@@ -45,6 +45,25 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// The median time of each stage over `reps` runs of `run` (after one warm-up run).
+fn stage_medians(
+    reps: usize,
+    mut run: impl FnMut() -> Result<foresee_net::fast::Stages>,
+) -> Result<foresee_net::fast::Stages> {
+    let mut rows: Vec<(&'static str, Vec<f64>)> = Vec::new();
+    for rep in 0..=reps.max(1) {
+        let stages = run()?;
+        if rep == 0 {
+            rows = stages.iter().map(|(n, _)| (*n, Vec::new())).collect();
+            continue;
+        }
+        for (row, (_, ms)) in rows.iter_mut().zip(stages) {
+            row.1.push(ms);
+        }
+    }
+    Ok(rows.into_iter().map(|(n, v)| (n, median(v))).collect())
+}
+
 /// Runs the benchmark.
 pub fn run(a: BenchArgs) -> Result<()> {
     let net = NetConfig::preset(&a.preset)?;
@@ -126,43 +145,24 @@ pub fn run(a: BenchArgs) -> Result<()> {
     );
     if a.profile {
         let cloud = online_cloud(&refs, centre, &data, &net);
-        let mut rows: Vec<(&'static str, Vec<f64>)> = Vec::new();
-        for rep in 0..=a.reps.max(1) {
+        let build = || foresee_net::InputPyramid::build(std::slice::from_ref(&cloud), &net);
+        let burn_stages = stage_medians(a.reps, || {
             let t = Instant::now();
-            let pyr = foresee_net::InputPyramid::build(std::slice::from_ref(&cloud), &net)?;
+            let pyr = build()?;
             let mut stages = vec![("pyramid (neighbours, pools)", t.elapsed().as_secs_f64() * 1e3)];
             let (out, net_stages) = model.forward_profiled(&pyr)?;
             stages.extend(net_stages);
             let t = Instant::now();
             std::hint::black_box(burn::tensor::activation::sigmoid(out.sogm_future).into_data());
             stages.push(("sigmoid + read back", t.elapsed().as_secs_f64() * 1e3));
-            if rep == 0 {
-                rows = stages.iter().map(|(n, _)| (*n, Vec::new())).collect();
-                continue;
+            Ok(stages)
+        })?;
+        let fast_stages = stage_medians(a.reps, || Ok(fast.predict_profiled(&build()?)?.1))?;
+        for (engine, stages) in [("the host engine", fast_stages), ("burn's forward", burn_stages)] {
+            println!("where {engine} spends its time (median ms of {} runs, {n0} points):", a.reps.max(1));
+            for (name, ms) in stages {
+                println!("  {name:<28} {ms:8.1}");
             }
-            for (row, (_, ms)) in rows.iter_mut().zip(stages) {
-                row.1.push(ms);
-            }
-        }
-        let mut fast_rows: Vec<(&'static str, Vec<f64>)> = Vec::new();
-        for rep in 0..=a.reps.max(1) {
-            let pyr = foresee_net::InputPyramid::build(std::slice::from_ref(&cloud), &net)?;
-            let (_, stages) = fast.predict_profiled(&pyr)?;
-            if rep == 0 {
-                fast_rows = stages.iter().map(|(n, _)| (*n, Vec::new())).collect();
-                continue;
-            }
-            for (row, (_, ms)) in fast_rows.iter_mut().zip(stages) {
-                row.1.push(ms);
-            }
-        }
-        println!("where the host engine spends its time (median ms of {} runs, {n0} points):", a.reps.max(1));
-        for (name, v) in fast_rows {
-            println!("  {name:<28} {:8.1}", median(v));
-        }
-        println!("where burn's forward spends its time (median ms of {} runs, {n0} points):", a.reps.max(1));
-        for (name, v) in rows {
-            println!("  {name:<28} {:8.1}", median(v));
         }
     }
     if a.train {
