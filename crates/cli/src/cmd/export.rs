@@ -11,8 +11,9 @@
 //!   z = `--sogm-z-per-s` × t above the floor and coloured red (now) to yellow (4 s), the
 //!   paper's picture in 3D.
 //!
-//! (A Rerun `.rrd` recording is not offered: the Rerun SDK does not build within this
-//! project's dependency budget; the PLY opens in every point-cloud viewer.)
+//! (A Rerun `.rrd` recording is not offered: the Rerun SDK brings a very large dependency
+//! tree (Arrow and dozens of `re_*` crates) for one optional export; the PLY opens in every
+//! point-cloud viewer.)
 
 use std::io::Write;
 use std::path::PathBuf;
