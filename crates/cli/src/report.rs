@@ -166,6 +166,16 @@ fn run_line(dir: &Path) -> Option<String> {
     if let Some(c) = v.get("cores").and_then(serde_json::Value::as_u64) {
         parts.push(format!("{c} cores"));
     }
+    let stages: Vec<String> = v
+        .get("stages_s")
+        .and_then(serde_json::Value::as_array)
+        .into_iter()
+        .flatten()
+        .filter_map(|s| Some(format!("{}: {:.0} s", s.get("stage")?.as_u64()?, s.get("wall_s")?.as_f64()?)))
+        .collect();
+    if !stages.is_empty() {
+        parts.push(format!("stage times {}", stages.join(" · ")));
+    }
     (!parts.is_empty()).then(|| format!("Demo run: {}.", parts.join(", ")))
 }
 
@@ -651,6 +661,19 @@ mod tests {
         assert!(html.contains("<td>x</td><td class=\"num\">1.5</td>"), "{html}");
         assert!(html.contains("<strong>bold</strong>") && html.contains("<code>c&lt;d&gt;</code>"), "{html}");
         assert!(html.contains("<li>one</li>\n<li>two</li>"), "{html}");
+    }
+
+    #[test]
+    fn run_line_lists_mode_wall_time_cores_and_stages() {
+        let tmp = tempfile::tempdir().unwrap();
+        let run = r#"{"mode": "full", "wall_s": 1799.6, "cores": 2,
+                      "stages_s": [{"stage": 1, "wall_s": 301.2}, {"stage": 2, "wall_s": 0.4}]}"#;
+        std::fs::write(tmp.path().join("run.json"), run).unwrap();
+        assert_eq!(
+            run_line(tmp.path()).as_deref(),
+            Some("Demo run: mode **full**, wall time 1800 s, 2 cores, stage times 1: 301 s · 2: 0 s.")
+        );
+        assert_eq!(run_line(&tmp.path().join("none")), None);
     }
 
     #[test]

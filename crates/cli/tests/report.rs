@@ -1,7 +1,8 @@
-//! `foresee report DIR`: the demo's report built from a small fake demo folder (tables and
-//! tiny PNGs written here), checked as HTML text and, when a headless browser is installed
-//! (`chromium` or `chromium-browser` on PATH), rendered to a screenshot that must not be
-//! blank and must show the embedded picture.
+//! `foresee report DIR` and the quick demo. The report is built from a small fake demo folder
+//! (tables and tiny PNGs written here), checked as HTML text and, when a headless browser is
+//! installed (`chromium` or `chromium-browser` on PATH), rendered to a screenshot that must
+//! not be blank and must show the embedded picture. One `demo --quick` run (the slowest test,
+//! run once) feeds the checks of the demo, resuming, `export ply` and DeepSOGM in the loop.
 #![allow(clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
@@ -428,11 +429,16 @@ fn report_from_a_fake_demo_folder_has_sections_tables_and_the_embedded_picture()
 }
 
 #[test]
-fn demo_quick_ends_with_the_report() {
+/// One quick demo (the slowest test, so it runs once) checked by everything that uses it:
+/// the report, resuming, the SOGM table and GIF, `export ply` and DeepSOGM in the loop.
+fn demo_quick_ends_with_the_report_resumes_and_feeds_export_and_deepsogm() {
     let tmp = tempfile::tempdir().unwrap();
-    let out = foresee().args(["demo", "--quick", "--quiet", "--out"]).arg(tmp.path()).output().unwrap();
+    let run = || foresee().args(["demo", "--quick", "--quiet", "--out"]).arg(tmp.path()).output().unwrap();
+    let out = run();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(text.contains("(recorded)"), "{text}");
+    assert!(tmp.path().join("report/dataset.txt").exists());
     let html = tmp.path().join("report/index.html");
     assert_eq!(text.lines().last(), Some(format!("report: {}", html.display()).as_str()), "{text}");
     let page = std::fs::read_to_string(&html).unwrap();
@@ -458,6 +464,68 @@ fn demo_quick_ends_with_the_report() {
     let md = std::fs::read_to_string(tmp.path().join("report/report.md")).unwrap();
     assert!(md.contains("](img/slam-map_top.png)"), "{md}");
     assert!(tmp.path().join("report/img/slam-map_top.png").exists());
+
+    let second = run();
+    assert!(second.status.success());
+    let text = String::from_utf8_lossy(&second.stdout).into_owned();
+    assert!(text.contains("exists, skipped") && !text.contains("(recorded)"), "a second run resumes:\n{text}");
+    // the quick demo trains the network and evaluates it against the baselines
+    let sogm = std::fs::read_to_string(tmp.path().join("sogm/summary.md")).unwrap();
+    for m in ["SOGM-net", "Static", "LinSOGM", "GtSOGM"] {
+        assert!(sogm.contains(m), "{m} missing:\n{sogm}");
+    }
+    assert!(tmp.path().join("train/model.bpk").exists());
+    assert!(std::fs::read(tmp.path().join("sogm/prediction.gif")).unwrap().starts_with(b"GIF89a"));
+
+    // the annotated validation session (the newest) as a PLY for 3D viewers, with the SOGM
+    let mut runs: Vec<String> = std::fs::read_dir(tmp.path().join("data/runs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    runs.sort();
+    let ply = tmp.path().join("export.ply");
+    let out = foresee()
+        .args(["export", "ply"])
+        .arg(tmp.path().join("data"))
+        .arg(runs.last().unwrap())
+        .args(["--every", "20", "--sogm-threshold", "0.0", "--checkpoint"])
+        .arg(tmp.path().join("train"))
+        .arg("--out")
+        .arg(&ply)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(text.contains("coloured by label") && text.contains("SOGM cells"), "{text}");
+    let bytes = std::fs::read(&ply).unwrap();
+    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(600)]).into_owned();
+    let vertices: usize =
+        head.split("element vertex ").nth(1).unwrap().split_whitespace().next().unwrap().parse().unwrap();
+    let edges: usize = head.split("element edge ").nth(1).unwrap().split_whitespace().next().unwrap().parse().unwrap();
+    let body = bytes.len() - head.find("end_header\n").unwrap() - "end_header\n".len();
+    assert_eq!(body, vertices * 15 + edges * 8, "{head}");
+    // every cell of every step is drawn at threshold 0: 40 × 95 × 95 SOGM points at least
+    assert!(vertices > 40 * 95 * 95 && edges > 10, "{vertices} vertices, {edges} edges");
+
+    // DeepSOGM in the closed loop with that network: it needs --checkpoint, then runs
+    let nav = tmp.path().join("nav_deep");
+    let world = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/small_room.toml");
+    let args = ["nav", "experiment", "--world", world, "--methods", "deepsogm", "--runs", "1", "--density", "0.035"];
+    let out = foresee().args(args).args(["--quiet", "--out"]).arg(&nav).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--checkpoint"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = foresee()
+        .args(args)
+        .args(["--seed0", "11", "--quiet", "--checkpoint"])
+        .arg(tmp.path().join("train"))
+        .arg("--out")
+        .arg(&nav)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(nav.join("results.json")).unwrap()).unwrap();
+    assert_eq!(v["runs"][0]["method"], "DeepSOGM", "{v}");
+    assert!(v["runs"][0]["metrics"]["time_to_finish_s"].as_f64().is_some(), "{v}");
 }
 
 #[test]

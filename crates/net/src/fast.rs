@@ -417,13 +417,29 @@ fn kp_accumulate(kp: &Kp, nb: &Neighbours<'_>, acc: &mut [f32]) {
                 hg[i] = (1.0 - d2[i].sqrt() * kp.inv_extent).max(0.0);
             }
         }
-        for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..kp.k]) {
-            for (a, v) in a.iter_mut().zip(f) {
-                *a += hv * v;
+        if cin >= SKIP_ZERO_INFLUENCES_FROM {
+            // wide features: a kernel point out of reach costs a (mispredicted) branch
+            // instead of cin multiply-adds of zero; the sums are the same bits either way
+            for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..kp.k]) {
+                if hv > 0.0 {
+                    for (a, v) in a.iter_mut().zip(f) {
+                        *a += hv * v;
+                    }
+                }
+            }
+        } else {
+            for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..kp.k]) {
+                for (a, v) in a.iter_mut().zip(f) {
+                    *a += hv * v;
+                }
             }
         }
     }
 }
+
+/// Input widths from which [`kp_accumulate`] skips the kernel points a neighbour does not
+/// reach (a neighbour reaches 1 to 3 of 15).
+const SKIP_ZERO_INFLUENCES_FROM: usize = 16;
 
 /// Max over each query's neighbour rows, a shadow row counting as 0.
 fn max_pool(x: &[f32], c: usize, n: usize, rows: &[u32], slots: usize, queries: usize) -> Vec<f32> {
@@ -518,6 +534,55 @@ impl Res2 {
             expand: Conv2::new(&r.expand, None),
             shortcut: r.shortcut.as_ref().map(|c| Conv2::new(c, None)),
             slope: r.slope as f32,
+        }
+    }
+
+    /// Whether [`Res2::apply_into`] can run it: same width in and out, stride 1, 1×1
+    /// reduction and expansion around a 3×3 convolution (every propagation block).
+    fn fusable(&self) -> bool {
+        self.shortcut.is_none()
+            && [&self.reduce, &self.conv, &self.expand].iter().all(|c| c.stride == 1)
+            && self.reduce.kernel == 1
+            && self.conv.kernel == 3
+            && self.expand.kernel == 1
+    }
+
+    /// [`Res2::apply`] in two passes over the map and no allocation of full maps: the
+    /// reduction into `red`, then per block of rows the 3×3 convolution (into a block-sized
+    /// buffer), the expansion, the residual and the activation into `out`, and, when `head`
+    /// is given, that head's rows into `head_out`. Every row sees the same operations as in
+    /// [`Res2::apply`] then [`Dense::apply`], so the result is bit-identical.
+    fn apply_into(&self, x: &Rows, red: &mut Vec<f32>, out: &mut Vec<f32>, head: Option<(&Dense, &mut Vec<f32>)>) {
+        let n = x.b * x.h * x.w;
+        let (c, rc, mc) = (x.c, self.reduce.dense.o, self.conv.dense.o);
+        red.resize(n * rc, 0.0);
+        red.par_chunks_mut(ROWS * rc)
+            .enumerate()
+            .for_each(|(blk, o)| self.reduce.dense.block(Src::Rows { x: &x.x, c }, blk * ROWS, o));
+        out.resize(n * c, 0.0);
+        let grid = Src::Grid { x: red, c: rc, h: x.h, w: x.w, s: 1, ho: x.h, wo: x.w, k3: true };
+        let slope = self.slope;
+        let body = |blk: usize, o: &mut [f32], ho: Option<(&Dense, &mut [f32])>| {
+            let rows = o.len() / c;
+            let mut mid = vec![0.0f32; rows * mc];
+            self.conv.dense.block(grid, blk * ROWS, &mut mid);
+            self.expand.dense.block(Src::Rows { x: &mid, c: mc }, 0, o);
+            for (v, w) in o.iter_mut().zip(&x.x[blk * ROWS * c..]) {
+                *v = lrelu(*v + w, slope);
+            }
+            if let Some((h, hout)) = ho {
+                h.block(Src::Rows { x: o, c }, 0, hout);
+            }
+        };
+        match head {
+            Some((h, hout)) => {
+                hout.resize(n * h.o, 0.0);
+                out.par_chunks_mut(ROWS * c)
+                    .zip(hout.par_chunks_mut(ROWS * h.o))
+                    .enumerate()
+                    .for_each(|(blk, (o, ho))| body(blk, o, Some((h, ho))));
+            }
+            None => out.par_chunks_mut(ROWS * c).enumerate().for_each(|(blk, o)| body(blk, o, None)),
         }
     }
 
@@ -787,11 +852,24 @@ impl FastNet {
         let now_rows = self.init_head.apply(&x.x);
         let steps = self.propagation.len();
         let mut future = vec![0.0f32; b * steps * classes * hw];
+        // buffers reused by every step: the reduced map, the next map, the head's rows
+        let (mut red, mut next, mut rows) = (Vec::new(), Vec::new(), Vec::new());
         for (t, (blocks, head)) in self.propagation.iter().zip(&self.future_heads).enumerate() {
-            for blk in blocks {
-                x = blk.apply(&x);
+            let last = blocks.len().saturating_sub(1);
+            let mut head_done = false;
+            for (i, blk) in blocks.iter().enumerate() {
+                if blk.fusable() {
+                    let fused_head = (i == last).then_some((head, &mut rows));
+                    head_done = fused_head.is_some();
+                    blk.apply_into(&x, &mut red, &mut next, fused_head);
+                    std::mem::swap(&mut x.x, &mut next);
+                } else {
+                    x = blk.apply(&x);
+                }
             }
-            let rows = head.apply(&x.x);
+            if !head_done {
+                rows = head.apply(&x.x);
+            }
             for bi in 0..b {
                 for cl in 0..classes {
                     let dst = &mut future[((bi * steps + t) * classes + cl) * hw..][..hw];

@@ -32,6 +32,19 @@ pub fn fast_atan2(y: f32, x: f32) -> f32 {
     if y < 0.0 { -a } else { a }
 }
 
+/// `⌊x⌋` as an index when `0 ≤ x < n`, else `None` (NaN included), without the libm `floorf`
+/// call that `f32::floor` compiles to on baseline x86-64 (a truncation equals the floor for
+/// non-negative values).
+#[inline]
+pub fn floor_index(x: f32, n: usize) -> Option<usize> {
+    if x >= 0.0 {
+        let c = x as usize;
+        (c < n).then_some(c)
+    } else {
+        None
+    }
+}
+
 /// Wraps an angle to (-π, π].
 #[inline]
 pub fn wrap_pi(a: f32) -> f32 {
@@ -82,6 +95,23 @@ impl Spherical {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn floor_index_equals_the_floor_check() {
+        let reference = |x: f32, n: usize| {
+            let c = x.floor();
+            if c >= 0.0 && (c as usize) < n { Some(c as usize) } else { None }
+        };
+        for i in -3000..3000 {
+            let x = i as f32 * 0.0137;
+            for n in [0, 1, 7, 40] {
+                assert_eq!(floor_index(x, n), reference(x, n), "x = {x}, n = {n}");
+            }
+        }
+        for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -0.0, 0.0, 1e30, -1e-30, 6.999_999] {
+            assert_eq!(floor_index(x, 7), reference(x, 7), "x = {x}");
+        }
+    }
 
     #[test]
     fn fast_atan2_matches_std() {

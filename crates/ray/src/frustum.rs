@@ -1,7 +1,7 @@
 //! The frustum grid of one slice (paper §III-B): rows = lidar rings, columns = azimuth bins of
 //! dφ; each cell keeps the smallest range of the slice's frame points falling in it.
 
-use crate::angles::{Spherical, wrap_pi};
+use crate::angles::{Spherical, floor_index, wrap_pi};
 #[cfg(test)]
 use crate::rings::RingModel;
 
@@ -116,8 +116,7 @@ impl SliceGrid {
     /// Column of an absolute azimuth (sensor frame), if inside the grid.
     #[inline]
     pub fn column_of(&self, azimuth: f32) -> Option<usize> {
-        let c = ((wrap_pi(azimuth - self.phi_centre) - self.phi_lo) / self.phi_res).floor();
-        if c >= 0.0 && (c as usize) < self.n_cols { Some(c as usize) } else { None }
+        floor_index((wrap_pi(azimuth - self.phi_centre) - self.phi_lo) / self.phi_res, self.n_cols)
     }
 
     /// The frustum range `ρ0` and row of a sensor-frame point, or `None` if outside or empty.

@@ -130,8 +130,8 @@ impl RingModel {
     /// gap past the end rings.
     #[inline]
     pub fn ring_of(&self, theta: f32) -> Option<usize> {
-        let c = ((theta - self.lut_lo) * self.lut_inv).floor();
-        if c >= 0.0 && (c as usize) < self.lut.len() { Some(usize::from(self.lut[c as usize])) } else { None }
+        crate::angles::floor_index((theta - self.lut_lo) * self.lut_inv, self.lut.len())
+            .map(|c| usize::from(self.lut[c]))
     }
 }
 

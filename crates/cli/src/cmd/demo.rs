@@ -506,9 +506,34 @@ fn sogm_stage(dataset: &Dataset, val: &str, checkpoint: &Path, dir: &Path, plan:
     Ok(())
 }
 
+/// Prints each stage's header and, when the next begins, the wall time of the one before.
+#[derive(Default)]
+struct StageTimer {
+    current: Option<(usize, Instant)>,
+    /// (stage number, wall seconds) of the stages done.
+    done: Vec<(usize, f64)>,
+}
+
+impl StageTimer {
+    fn stage(&mut self, k: usize, title: &str) {
+        self.finish();
+        println!("[{k}/8] {title}");
+        self.current = Some((k, Instant::now()));
+    }
+
+    fn finish(&mut self) {
+        if let Some((k, t0)) = self.current.take() {
+            let s = t0.elapsed().as_secs_f64();
+            println!("  stage {k} took {s:.0} s");
+            self.done.push((k, s));
+        }
+    }
+}
+
 /// Runs the demo.
 pub fn run(a: DemoArgs) -> Result<()> {
     let start = Instant::now();
+    let mut timer = StageTimer::default();
     let plan = Plan::new(a.quick);
     let root = a.out.join("data");
     let dataset = Dataset::create(&root)?;
@@ -518,7 +543,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     sessions.extend(plan.crowds.iter().map(|&(s, d)| (SessionKind::Crowd, s, d)));
 
     println!("foresee demo → {}", a.out.display());
-    println!("[1/8] recording {} sessions in the Atrium (mapping, refinement, crowds)", sessions.len());
+    timer.stage(1, &format!("recording {} sessions in the Atrium (mapping, refinement, crowds)", sessions.len()));
     let mut crowd_names = Vec::new();
     for (kind, seed, duration) in sessions {
         let mut opts = RecordOptions::new("atrium", world.clone(), kind, seed, duration);
@@ -538,7 +563,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         }
     }
 
-    println!("[2/8] dataset table (paper Tables II–III columns)");
+    timer.stage(2, "dataset table (paper Tables II–III columns)");
     let stats = dataset_stats(&dataset)?;
     let total = SessionStats::total(&stats);
     let table = super::dataset::format_table(&stats, &total);
@@ -550,7 +575,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     foresee_io::atomic::write_bytes_atomic(&dataset_dir.join("table.md"), dataset_markdown(&stats, &total).as_bytes())?;
     write_json(&dataset_dir.join("stats.json"), &serde_json::json!({ "sessions": stats, "total": total }))?;
 
-    println!("[3/8] pictures");
+    timer.stage(3, "pictures");
     let pictures = a.out.join("pictures");
     if let Some(name) = crowd_names.first() {
         let session = dataset.session(name)?;
@@ -582,7 +607,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         write_json(&pictures.join("captions.json"), &captions)?;
     }
 
-    println!("[4/8] PointMap: SLAM with loop closure on the mapping session, then localization of a crowd session");
+    timer.stage(4, "PointMap: SLAM with loop closure on the mapping session, then localization of a crowd session");
     let mapping = dataset.sessions()?.into_iter().next().unwrap_or_default();
     let map_dir = dataset.map_dir(&mapping);
     let map_ply = map_dir.join("map_update_0001.ply");
@@ -619,24 +644,30 @@ pub fn run(a: DemoArgs) -> Result<()> {
             ground (grey) and permanent (blue; by the map's classif field, else by height), the mapping \
             trajectory (green) and the localized crowd session (red)." }),
     )?;
-    println!("[5/8] automatic annotation: the map of ground + permanent points, then labels for the crowd sessions");
+    timer.stage(5, "automatic annotation: the map of ground + permanent points, then labels for the crowd sessions");
     annotation_stage(&dataset, &mapping, &a.out.join("annotation"), &crowd_names, a.quiet)?;
-    println!("[6/8] training the network (cpu preset) on the annotated crowd sessions");
+    timer.stage(6, "training the network (cpu preset) on the annotated crowd sessions");
     let checkpoint = train_stage(&root, &crowd_names, &a.out.join("train"), &plan, a.quiet)?;
-    println!("[7/8] SOGM evaluation on the held-out crowd session, against the baselines");
+    timer.stage(7, "SOGM evaluation on the held-out crowd session, against the baselines");
     let val = crowd_names.last().cloned().unwrap_or_default();
     sogm_stage(&dataset, &val, &checkpoint, &a.out.join("sogm"), &plan, a.quiet)?;
-    println!("[8/8] navigation comparison in the Atrium (NoPreds, DeepSOGM, GtSOGM)");
+    timer.stage(8, "navigation comparison in the Atrium (NoPreds, DeepSOGM, GtSOGM)");
     if a.quick {
         println!("  skipped with --quick (run `foresee nav experiment` or the demo without --quick)");
     } else {
         nav_comparison(&a.out.join("nav"), Some(&checkpoint), a.quiet)?;
     }
+    timer.finish();
     let wall_s = start.elapsed().as_secs_f64();
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     write_json(
         &a.out.join("run.json"),
-        &serde_json::json!({ "mode": if a.quick { "quick" } else { "full" }, "wall_s": wall_s, "cores": cores }),
+        &serde_json::json!({
+            "mode": if a.quick { "quick" } else { "full" },
+            "wall_s": wall_s,
+            "cores": cores,
+            "stages_s": timer.done.iter().map(|(k, s)| serde_json::json!({ "stage": k, "wall_s": s })).collect::<Vec<_>>(),
+        }),
     )?;
     println!("demo finished in {wall_s:.0} s; outputs in {}", a.out.display());
     let report = crate::report::write_report(&a.out)?;
