@@ -25,6 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         refine,
         map_name: None,
         use_gt_poses: false,
+        poses: None,
         force: false,
         seed: 0,
     };

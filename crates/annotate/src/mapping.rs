@@ -51,6 +51,9 @@ pub struct MapBuildOptions {
     pub map_name: Option<String>,
     /// Build from the mapping session's `gt_pose.ply` instead of SLAM (debugging).
     pub use_gt_poses: bool,
+    /// Build from this base_link trajectory of the mapping session instead of running SLAM
+    /// again: a pose PLY as `foresee slam` writes it (`traj_slam.ply`, loop closure applied).
+    pub poses: Option<std::path::PathBuf>,
     /// Rebuild even when the output exists.
     pub force: bool,
     /// Seed of the ICP sampling.
@@ -196,19 +199,35 @@ pub fn build_map(
     let ev = |stage: Stage, done: usize, total: usize| progress(ProgressEvent { session: &name, stage, done, total });
     let t0 = Instant::now();
     let tick_slam = |d: usize| ev(Stage::Align, d, n);
-    let (traj, poses, map) = if opts.use_gt_poses {
-        let truth = inputs.truth.as_ref().ok_or_else(|| AnnotateError::Poses {
-            session: name.clone(),
-            path: inputs.session.gt_pose_path(),
-            reason: "--use-gt-poses needs this file".into(),
-        })?;
-        let traj = inputs.to_sensor(truth);
+    let given = match &opts.poses {
+        Some(path) if !opts.use_gt_poses => {
+            let first = inputs.frames[0].stamp;
+            let t = foresee_io::poses::read_poses(path, Some(first)).map_err(|e| AnnotateError::Poses {
+                session: name.clone(),
+                path: path.clone(),
+                reason: e.to_string(),
+            })?;
+            Some(t)
+        }
+        _ => None,
+    };
+    let (traj, poses, map) = if opts.use_gt_poses || given.is_some() {
+        let base = match &given {
+            Some(t) => t,
+            None => inputs.truth.as_ref().ok_or_else(|| AnnotateError::Poses {
+                session: name.clone(),
+                path: inputs.session.gt_pose_path(),
+                reason: "--use-gt-poses needs this file".into(),
+            })?,
+        };
+        let traj = inputs.to_sensor(base);
         let (poses, map) = passes::map_from_trajectory(&inputs, &cfg.slam, &traj, opts.seed, &tick_slam)?;
         (traj, poses, map)
     } else {
         passes::slam(&inputs, &cfg.slam, opts.seed, &tick_slam)?
     };
-    report.stage_s.push(("slam".into(), t0.elapsed().as_secs_f64()));
+    let first_stage = if given.is_some() { "poses" } else { "slam" };
+    report.stage_s.push((first_stage.into(), t0.elapsed().as_secs_f64()));
     foresee_io::poses::write_poses(&dir.join("traj_slam.ply"), &inputs.to_base(&traj))?;
     let mut cloud = Cloud::from_map(&map);
     drop(map);

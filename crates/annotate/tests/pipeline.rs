@@ -39,6 +39,7 @@ fn tiny_building_end_to_end_and_bad_inputs() {
         refine: Vec::new(),
         map_name: None,
         use_gt_poses: false,
+        poses: None,
         force: false,
         seed: 0,
     };
@@ -46,6 +47,23 @@ fn tiny_building_end_to_end_and_bad_inputs() {
     assert!(!built.skipped && built.path.exists());
     assert!(built.ground_points > 10_000 && built.permanent_points > 10_000, "{built:?}");
     assert!(build_map(&dataset, &mcfg, &opts, &|_| {}).unwrap().skipped, "resumable: the map exists");
+
+    // The same map from that build's SLAM trajectory, without a second SLAM run.
+    let traj = dataset.map_dir(&built.map).join("traj_slam.ply");
+    let from = |poses: std::path::PathBuf| MapBuildOptions {
+        map_name: Some("from_poses".into()),
+        poses: Some(poses),
+        force: true,
+        ..opts.clone()
+    };
+    let again = build_map(&dataset, &mcfg, &from(traj), &|_| {}).unwrap();
+    assert_eq!(again.stage_s[0].0, "poses", "{again:?}");
+    let close = |a: usize, b: usize| (a as f64 - b as f64).abs() <= 0.1 * b as f64;
+    assert!(close(again.ground_points, built.ground_points), "{again:?} vs {built:?}");
+    assert!(close(again.permanent_points, built.permanent_points), "{again:?} vs {built:?}");
+    let missing = dir.path().join("no_such_traj.ply");
+    let err = build_map(&dataset, &mcfg, &from(missing.clone()), &|_| {}).unwrap_err();
+    assert!(matches!(err, AnnotateError::Poses { ref path, .. } if *path == missing), "{err}");
 
     // Bad sessions beside the good one.
     let runs = dir.path().join("runs");

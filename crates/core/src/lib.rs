@@ -10,6 +10,7 @@ pub mod cloud;
 pub mod label;
 pub mod pose;
 pub mod stamp;
+pub mod voxel;
 
 pub use cloud::{CloudError, PointCloud};
 pub use label::{Label, SimCategory};

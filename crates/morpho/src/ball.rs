@@ -12,30 +12,9 @@
 use crate::MorphoError;
 use rayon::prelude::*;
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::BuildHasherDefault;
 
-/// Multiplicative hasher for packed cell keys (deterministic).
-#[derive(Debug, Default, Clone, Copy)]
-struct CellHasher(u64);
-
-impl Hasher for CellHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    fn write_u64(&mut self, k: u64) {
-        let h = k.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        self.0 = h ^ (h >> 29);
-    }
-}
-
-const BITS: u32 = 21;
-const OFFSET: i64 = 1 << (BITS - 1);
-const MASK: i64 = (1 << BITS) - 1;
+use foresee_core::voxel::KeyHasher as CellHasher;
 
 /// Existence queries within a radius over a fixed point set of dimension `K` (1 to 3).
 #[derive(Debug, Clone)]
@@ -220,11 +199,7 @@ fn cell_of<const K: usize>(p: &[f32; K], inv: f32) -> [i32; K] {
 
 #[inline]
 fn key<const K: usize>(c: [i32; K]) -> u64 {
-    let mut out = 0u64;
-    for (k, &v) in c.iter().enumerate() {
-        out |= (((i64::from(v) + OFFSET) & MASK) as u64) << (BITS * k as u32);
-    }
-    out
+    foresee_core::voxel::pack_cell(c)
 }
 
 #[cfg(test)]

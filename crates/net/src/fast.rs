@@ -136,16 +136,13 @@ impl Dense {
     /// Output rows `r0..` of this map on `src` into `out` (`[rows, o]`): bias, product,
     /// activation.
     fn block(&self, src: Src<'_>, r0: usize, out: &mut [f32]) {
-        let done = match self.o {
-            3 => narrow::<3>(src, r0, out, self),
-            4 => narrow::<4>(src, r0, out, self),
-            8 => narrow::<8>(src, r0, out, self),
-            16 => narrow::<16>(src, r0, out, self),
-            32 => narrow::<32>(src, r0, out, self),
-            _ => false,
-        };
-        if done {
-            return;
+        match self.o {
+            3 => return narrow::<3>(src, r0, out, self),
+            4 => return narrow::<4>(src, r0, out, self),
+            8 => return narrow::<8>(src, r0, out, self),
+            16 => return narrow::<16>(src, r0, out, self),
+            32 => return narrow::<32>(src, r0, out, self),
+            _ => {}
         }
         // wide maps: a packed GEMM on the (gathered) input rows
         let rows = out.len() / self.o;
@@ -257,7 +254,7 @@ impl<'a> Src<'a> {
 
 /// A linear map to N outputs, row by row with the N accumulators in registers (a packed GEMM
 /// spends more time packing than multiplying at these widths). With AVX2 when the CPU has it.
-fn narrow<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) -> bool {
+fn narrow<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         #[allow(unsafe_code)]
@@ -265,10 +262,9 @@ fn narrow<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) -
         unsafe {
             narrow_avx2::<N>(src, r0, out, d)
         };
-        return true;
+        return;
     }
     narrow_kernel::<N>(src, r0, out, d);
-    true
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -833,10 +829,17 @@ impl FastNet {
         });
         mark("projection");
         let mut x = Rows { x: grid, b, h: g, w: g, c };
+        // buffers reused by the fused blocks: the reduced map, the next map, the head's rows
+        let (mut red, mut next, mut rows) = (Vec::new(), Vec::new(), Vec::new());
         let mut skips = Vec::new();
         for level in &self.unet_levels {
             for blk in level {
-                x = blk.apply(&x);
+                if blk.fusable() {
+                    blk.apply_into(&x, &mut red, &mut next, None);
+                    std::mem::swap(&mut x.x, &mut next);
+                } else {
+                    x = blk.apply(&x);
+                }
             }
             skips.push(x.clone());
         }
@@ -852,8 +855,6 @@ impl FastNet {
         let now_rows = self.init_head.apply(&x.x);
         let steps = self.propagation.len();
         let mut future = vec![0.0f32; b * steps * classes * hw];
-        // buffers reused by every step: the reduced map, the next map, the head's rows
-        let (mut red, mut next, mut rows) = (Vec::new(), Vec::new(), Vec::new());
         for (t, (blocks, head)) in self.propagation.iter().zip(&self.future_heads).enumerate() {
             let last = blocks.len().saturating_sub(1);
             let mut head_done = false;

@@ -226,15 +226,17 @@ impl CloudPyramid {
             points.push(next);
         }
         let mut out = Self { neighbors: Vec::new(), pools: Vec::new(), upsamples: Vec::new(), points: Vec::new() };
+        // one tree per level, used by its neighbours, the pooling from it and the upsampling to
+        // the level below
+        let trees: Vec<_> = points.iter().map(|p| tree_of(p)).collect();
         for l in 0..n_levels {
             let r = config.level_radius_m(l);
             let limit = config.backbone.neighbor_limits[l];
-            let tree = tree_of(&points[l]);
-            out.neighbors.push(radius_neighbors(tree.as_ref(), &points[l], r, limit));
+            let tree = trees[l].as_ref();
+            out.neighbors.push(radius_neighbors(tree, &points[l], r, limit));
             if l + 1 < n_levels {
-                out.pools.push(radius_neighbors(tree.as_ref(), &points[l + 1], r, limit));
-                let next_tree = tree_of(&points[l + 1]);
-                out.upsamples.push(nearest(next_tree.as_ref(), &points[l]));
+                out.pools.push(radius_neighbors(tree, &points[l + 1], r, limit));
+                out.upsamples.push(nearest(trees[l + 1].as_ref(), &points[l]));
             }
         }
         out.points = points;

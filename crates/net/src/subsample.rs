@@ -1,6 +1,6 @@
 //! Grid subsampling with barycentres (ref §3.2 "the pooled points are barycenters", §3.5.5).
 
-use std::collections::HashMap;
+use foresee_core::voxel::{KeyMap, pack_cell};
 
 /// A point cloud with per-point features (row-major, `features.len() = points.len() · dim`)
 /// and optional per-point labels, in the sensor-centred frame (the sensor at the origin).
@@ -23,13 +23,13 @@ pub struct Cloud {
 pub fn grid_subsample(cloud: &Cloud, dl_m: f32) -> Cloud {
     let dim = cloud.dim;
     let with_labels = !cloud.labels.is_empty();
-    let mut cell_of: HashMap<[i32; 3], usize> = HashMap::with_capacity(cloud.points.len() / 2);
+    let mut cell_of: KeyMap<usize> = KeyMap::with_capacity_and_hasher(cloud.points.len() / 2, Default::default());
     let mut sums: Vec<[f64; 3]> = Vec::new();
     let mut counts: Vec<u32> = Vec::new();
     let mut feats: Vec<f64> = Vec::new();
     let mut votes: Vec<[u32; 256]> = Vec::new();
     for (i, p) in cloud.points.iter().enumerate() {
-        let key = [(p[0] / dl_m).floor() as i32, (p[1] / dl_m).floor() as i32, (p[2] / dl_m).floor() as i32];
+        let key = pack_cell([(p[0] / dl_m).floor() as i32, (p[1] / dl_m).floor() as i32, (p[2] / dl_m).floor() as i32]);
         let c = *cell_of.entry(key).or_insert_with(|| {
             sums.push([0.0; 3]);
             counts.push(0);

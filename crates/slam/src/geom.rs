@@ -3,38 +3,8 @@
 
 use foresee_core::Iso3;
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
-use std::hash::{BuildHasherDefault, Hasher};
 
-/// Multiplicative hasher for `u64` voxel keys (deterministic, no per-process seed: the order
-/// of a map never leaks anyway, but lookups stay reproducible in timing too).
-#[derive(Debug, Default, Clone, Copy)]
-pub struct KeyHasher(u64);
-
-impl Hasher for KeyHasher {
-    #[inline]
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    #[inline]
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    #[inline]
-    fn write_u64(&mut self, k: u64) {
-        // fold the high bits down: hashbrown uses the top 7 bits as tag and the low bits as bucket.
-        let h = k.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        self.0 = h ^ (h >> 29);
-    }
-}
-
-/// `HashMap` with [`KeyHasher`].
-pub type KeyMap<V> = std::collections::HashMap<u64, V, BuildHasherDefault<KeyHasher>>;
-
-const KEY_BITS: u32 = 21;
-const KEY_OFFSET: i64 = 1 << (KEY_BITS - 1);
-const KEY_MASK: i64 = (1 << KEY_BITS) - 1;
+pub use foresee_core::voxel::{KeyHasher, KeyMap};
 
 /// Integer cell coordinates `floor(p / dl)` (ref §1.1 `VoxKey`).
 #[inline]
@@ -45,8 +15,7 @@ pub fn cell_of(p: [f32; 3], inv_dl: f32) -> [i32; 3] {
 /// Packs cell coordinates into one `u64` (21 bits per axis: ±10⁶ cells, ±31 km at 3 cm).
 #[inline]
 pub fn pack_cell(c: [i32; 3]) -> u64 {
-    let f = |v: i32| ((i64::from(v) + KEY_OFFSET) & KEY_MASK) as u64;
-    f(c[0]) | (f(c[1]) << KEY_BITS) | (f(c[2]) << (2 * KEY_BITS))
+    foresee_core::voxel::pack_cell(c)
 }
 
 /// Result of a PCA on a neighbourhood (ref §1.2.6 `pca_features`).

@@ -43,6 +43,10 @@ pub struct MapBuildArgs {
     /// Build from the mapping session's gt_pose.ply instead of SLAM (debugging).
     #[arg(long)]
     pub use_gt_poses: bool,
+    /// Build from this base_link trajectory of the mapping session (a pose PLY, e.g. the
+    /// `traj_slam.ply` of an earlier `foresee slam`) instead of running SLAM again.
+    #[arg(long, conflicts_with = "use_gt_poses")]
+    pub poses: Option<std::path::PathBuf>,
     /// Rebuild even when the map exists.
     #[arg(long)]
     pub force: bool,
@@ -145,6 +149,7 @@ pub fn map(c: MapCommand) -> Result<()> {
         refine: a.refine.iter().filter(|s| !s.is_empty()).cloned().collect(),
         map_name: a.map_name.clone(),
         use_gt_poses: a.use_gt_poses,
+        poses: a.poses.clone(),
         force: a.force,
         seed: a.seed,
     };

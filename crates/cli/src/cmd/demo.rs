@@ -47,6 +47,8 @@ struct Plan {
     train: (usize, usize, usize),
     /// SOGM evaluation: every n-th usable frame of the validation session.
     eval_every: usize,
+    /// PointRay on one frame out of this many when building the map and annotating.
+    ray_every: usize,
 }
 
 impl Plan {
@@ -58,14 +60,18 @@ impl Plan {
                 crowds: vec![(201, 10.0), (202, 10.0)],
                 train: (1, 2, 20_000),
                 eval_every: 20,
+                ray_every: 1,
             }
         } else {
             Plan {
                 mapping_s: 120.0,
                 refine: vec![(101, 60.0), (102, 60.0)],
-                crowds: vec![(201, 120.0), (202, 120.0), (203, 120.0), (204, 120.0)],
+                crowds: vec![(201, 100.0), (202, 100.0), (203, 100.0), (204, 100.0)],
                 train: DEMO_TRAIN,
-                eval_every: 10,
+                eval_every: 20,
+                // every other frame: at 10 Hz consecutive frames see nearly the same space,
+                // and PointRay is most of the annotation time (`foresee annotate`: every frame)
+                ray_every: 2,
             }
         }
     }
@@ -73,7 +79,7 @@ impl Plan {
 
 /// The full demo's training: epochs, steps per epoch, level-0 points per batch (about two
 /// frames; see `TrainConfig::batch_points`).
-const DEMO_TRAIN: (usize, usize, usize) = (4, 40, 16_000);
+const DEMO_TRAIN: (usize, usize, usize) = (4, 35, 16_000);
 
 fn slam_args(
     root: &std::path::Path,
@@ -289,6 +295,14 @@ fn draw_map(map_ply: &Path, trajectories: &[(PathBuf, foresee_viz::Rgb)], out: &
 /// The map built for annotation (a folder of `slam_offline/` beside the SLAM map of stage 4).
 const ANNOTATION_MAP: &str = "annotation_map";
 
+/// How [`annotation_stage`] runs: PointRay on one frame out of `ray_every` (map build and
+/// sessions), and the map built from `mapping_poses` (an earlier SLAM trajectory of the mapping
+/// session) instead of a second SLAM run when given.
+pub(super) struct AnnotationPlan {
+    pub ray_every: usize,
+    pub mapping_poses: Option<PathBuf>,
+}
+
 /// Map build (mapping + refinement sessions), annotation of the crowd sessions and the
 /// evaluation of the labels against the simulator's truth, as `dir/summary.{md,json}`.
 pub(super) fn annotation_stage(
@@ -296,6 +310,7 @@ pub(super) fn annotation_stage(
     mapping: &str,
     dir: &Path,
     crowds: &[String],
+    plan: &AnnotationPlan,
     quiet: bool,
 ) -> Result<()> {
     use foresee_annotate::{
@@ -308,11 +323,13 @@ pub(super) fn annotation_stage(
         refine,
         map_name: Some(ANNOTATION_MAP.into()),
         use_gt_poses: false,
+        poses: plan.mapping_poses.clone().filter(|p| p.exists()),
         force: false,
         seed: 0,
     };
     let bars = super::annotate::Bars::new(quiet);
-    let built = build_map(dataset, &MapBuildConfig::default(), &opts, &|e| bars.event(e));
+    let map_cfg = MapBuildConfig { ray_every_frames: plan.ray_every, ..MapBuildConfig::default() };
+    let built = build_map(dataset, &map_cfg, &opts, &|e| bars.event(e));
     bars.clear();
     let built = built.context("map build")?;
     println!(
@@ -331,7 +348,7 @@ pub(super) fn annotation_stage(
                 moved in the refinement sessions." }),
         )?;
     }
-    let cfg = AnnotateConfig::default();
+    let cfg = AnnotateConfig { ray_every_frames: plan.ray_every, ..AnnotateConfig::default() };
     let map = LoadedMap::load(dataset, Some(ANNOTATION_MAP), &cfg)?;
     let t0 = Instant::now();
     let reports =
@@ -645,7 +662,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
             trajectory (green) and the localized crowd session (red)." }),
     )?;
     timer.stage(5, "automatic annotation: the map of ground + permanent points, then labels for the crowd sessions");
-    annotation_stage(&dataset, &mapping, &a.out.join("annotation"), &crowd_names, a.quiet)?;
+    let annotation = AnnotationPlan { ray_every: plan.ray_every, mapping_poses: Some(map_dir.join("traj_slam.ply")) };
+    annotation_stage(&dataset, &mapping, &a.out.join("annotation"), &crowd_names, &annotation, a.quiet)?;
     timer.stage(6, "training the network (cpu preset) on the annotated crowd sessions");
     let checkpoint = train_stage(&root, &crowd_names, &a.out.join("train"), &plan, a.quiet)?;
     timer.stage(7, "SOGM evaluation on the held-out crowd session, against the baselines");

@@ -160,7 +160,8 @@ fn prepare(src: &Source, root: &Path, quiet: bool) -> Result<Prepared> {
             SessionKind::Refinement => {}
         }
     }
-    annotation_stage(&dataset, &mapping, &root.join("annotation"), &crowds, quiet)?;
+    let plan = super::demo::AnnotationPlan { ray_every: 1, mapping_poses: None };
+    annotation_stage(&dataset, &mapping, &root.join("annotation"), &crowds, &plan, quiet)?;
     let val = src.val_s.and_then(|_| crowds.pop());
     Ok(Prepared { root: root.to_path_buf(), train: crowds, val })
 }
