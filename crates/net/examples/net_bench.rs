@@ -10,6 +10,7 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 use foresee_net::kernel_points::{layer_kernel_points, optimized_disposition};
 use foresee_net::kpconv::{KpConv, Neighborhoods, kpconv_direct};
+use foresee_net::neighbors::CellGrid;
 use foresee_net::synthetic::Scene;
 use foresee_net::{InputPyramid, NetConfig};
 
@@ -51,6 +52,74 @@ fn bench_model(name: &str, batch: usize, reps: usize) {
     println!(
         "{name:>6} B={batch} points/level {sizes:?} grid_k {} | pyramid {build_ms:7.1} ms | forward {fwd:8.1} ms | fwd+bwd {fb:8.1} ms",
         pyr.grid_pools_k
+    );
+}
+
+/// The pyramid's radius and nearest-point queries, all five levels of one `cpu` frame: the cell
+/// grid against kiddo's k-d tree (`nearest_n(limit).within(r²)`, one Vec per query: the engine
+/// before the cell grid), both parallel over the queries.
+fn bench_neighbors(reps: usize) {
+    use kiddo::{ImmutableKdTree, SquaredEuclidean};
+    use rayon::prelude::*;
+    use std::num::NonZeroUsize;
+    let Ok(config) = NetConfig::preset("cpu") else { return };
+    let cloud = Scene::random(11, 7.0).cloud(150_000, 11, &config);
+    let Ok(pyr) = InputPyramid::build(&[cloud], &config) else { return };
+    let levels: Vec<&Vec<[f32; 3]>> = pyr.levels.iter().map(|l| &l.points).collect();
+    let limits = &config.backbone.neighbor_limits;
+    let grid = time(reps, || {
+        let grids: Vec<CellGrid> =
+            levels.iter().enumerate().map(|(l, p)| CellGrid::new(p, config.level_radius_m(l))).collect();
+        let mut n = 0;
+        for l in 0..levels.len() {
+            let r = config.level_radius_m(l);
+            n += grids[l].radius(levels[l], r, limits[l]).idx.len();
+            if l + 1 < levels.len() {
+                n += grids[l].radius(levels[l + 1], r, limits[l]).idx.len();
+                n += grids[l + 1].nearest(levels[l]).len();
+            }
+        }
+        n
+    });
+    let tree = time(reps, || {
+        let trees: Vec<ImmutableKdTree<f32, 3>> =
+            levels.iter().filter_map(|p| ImmutableKdTree::new_from_slice(p).ok()).collect();
+        let radius = |t: &ImmutableKdTree<f32, 3>, q: &[[f32; 3]], r: f32, k: usize| -> Vec<Vec<u32>> {
+            let k = NonZeroUsize::new(k).unwrap_or(NonZeroUsize::MIN);
+            q.par_iter()
+                .map(|q| {
+                    let found = t.query(q).nearest_n::<SquaredEuclidean<f32>>(k).within(r * r).execute();
+                    found.iter().map(|x| x.item).collect()
+                })
+                .collect()
+        };
+        let mut n = 0;
+        for l in 0..levels.len().min(trees.len()) {
+            let r = config.level_radius_m(l);
+            n += radius(&trees[l], levels[l], r, limits[l]).len();
+            if l + 1 < trees.len() {
+                n += radius(&trees[l], levels[l + 1], r, limits[l]).len();
+                let up: Vec<u32> = levels[l]
+                    .par_iter()
+                    .map(|q| trees[l + 1].query(q).nearest_one::<SquaredEuclidean<f32>>().execute().item)
+                    .collect();
+                n += up.len();
+            }
+        }
+        n
+    });
+    if std::env::var_os("NET_BENCH_PARTS").is_some() {
+        let g0 = CellGrid::new(levels[0], config.level_radius_m(0));
+        let g1 = CellGrid::new(levels[1], config.level_radius_m(1));
+        let b = time(reps, || CellGrid::new(levels[0], config.level_radius_m(0)));
+        let r = time(reps, || g0.radius(levels[0], config.level_radius_m(0), limits[0]));
+        let n = time(reps, || g1.nearest(levels[0]));
+        println!("  level 0: build {b:.2} ms, radius {r:.2} ms, nearest {n:.2} ms");
+    }
+    let sizes: Vec<usize> = levels.iter().map(|p| p.len()).collect();
+    println!(
+        "pyramid neighbours (cpu, points/level {sizes:?}): cell grid {grid:.2} ms | kiddo k-d tree {tree:.2} ms (×{:.2})",
+        tree / grid
     );
 }
 
@@ -106,6 +175,7 @@ fn foresee_net_index(idx: &[u32], device: &Device) -> Tensor<1, Int> {
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let reps = if quick { 1 } else { 3 };
+    bench_neighbors(if quick { 1 } else { 5 });
     bench_kpconv(reps);
     bench_model("cpu", 1, reps);
     bench_model("cpu", 2, reps);

@@ -76,6 +76,16 @@ impl SogmReport {
         }
     }
 
+    /// Recall of `m` at time `t_s` for the first threshold at or below `p` (NaN when `t_s` is
+    /// not a step or the step had no positive).
+    pub fn recall_at(&self, m: &MethodScores, t_s: f32, p: f32) -> f64 {
+        let Some(i) = self.times_s.iter().position(|&s| (s - t_s).abs() < 1e-3) else { return f64::NAN };
+        if !m.ap[i].is_finite() {
+            return f64::NAN;
+        }
+        m.curves[i].iter().find(|c| c.0 <= p + 1e-6).map_or(f64::NAN, |c| c.2)
+    }
+
     /// The table as Markdown: APs in percent (standard, then the original code's variant),
     /// MSE × 1000, one row per method.
     pub fn markdown(&self) -> String {
@@ -277,4 +287,30 @@ pub fn eval_frames(
         picked = (0..max).map(|i| picked[i * n / max]).collect();
     }
     picked
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recall_at_reads_the_curve_at_the_threshold() {
+        // one positive pixel scored 0.55, one negative scored 0.35: at τ = 0.4 recall is 1,
+        // at τ = 0.6 it is 0; a step without positives gives NaN
+        let mut c = PrCounts::default();
+        c.add(&[0.55, 0.35], &[1.0, 0.0]);
+        let empty = PrCounts::default();
+        let m = MethodScores {
+            name: "net".into(),
+            ap: vec![c.ap(), empty.ap()],
+            ap_original: vec![c.ap_original(), empty.ap_original()],
+            mse: vec![0.0, 0.0],
+            curves: vec![c.curve(), empty.curve()],
+        };
+        let r = SogmReport { times_s: vec![1.0, 2.0], frames: 1, frames_without_actors: 0, methods: vec![] };
+        assert_eq!(r.recall_at(&m, 1.0, 0.4), 1.0);
+        assert_eq!(r.recall_at(&m, 1.0, 0.6), 0.0);
+        assert!(r.recall_at(&m, 2.0, 0.4).is_nan());
+        assert!(r.recall_at(&m, 3.0, 0.4).is_nan());
+    }
 }

@@ -4,7 +4,7 @@
 //! * [`NetConfig`] with the `paper`, `cpu` and `tiny` presets → [`NetConfig::init`] →
 //!   [`SogmNet`] → [`SogmNet::forward`] on an [`InputPyramid`] → [`SogmOutput`] logits.
 //! * [`InputPyramid::build`] makes the network input of a batch of sensor-centred clouds
-//!   (grid subsampling with barycentres, kiddo radius neighbours, the 2D pooling rows).
+//!   (grid subsampling with barycentres, cell-grid radius neighbours, the 2D pooling rows).
 //! * [`loss`]: the 3D cross-entropy, the init/merged BCE and the masked propagation loss.
 //! * [`optim`]: the reference SGD and learning-rate schedule; [`checkpoint`]: `.bpk` weights
 //!   plus a JSON config file.
@@ -34,6 +34,7 @@ pub mod kpconv;
 pub mod loss;
 pub mod metrics;
 pub mod model;
+pub mod neighbors;
 pub mod npy;
 pub mod optim;
 pub mod predict;

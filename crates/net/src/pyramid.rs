@@ -4,19 +4,13 @@
 //! Plain Rust vectors, so the data pipeline can fill it on worker threads; the model turns it
 //! into tensors in [`crate::SogmNet::forward`].
 
-use std::num::NonZeroUsize;
-
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 use crate::config::NetConfig;
 use crate::error::{NetError, Result};
 use crate::grid2d::Grid2d;
+use crate::neighbors::{CellGrid, NONE, Rows};
 use crate::subsample::{Cloud, subsample_points};
-
-/// Marker for "no neighbour" while one cloud is processed, replaced by the level's shadow index
-/// when clouds are stacked.
-const NONE: u32 = u32::MAX;
 
 /// One level of the pyramid, all batch elements stacked.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -104,15 +98,15 @@ impl InputPyramid {
             let total: usize = lengths.iter().sum();
             let next_lengths: Vec<usize> =
                 if l + 1 < n_levels { per.iter().map(|p| p.points[l + 1].len()).collect() } else { vec![0; per.len()] };
-            let nk = per.iter().map(|p| max_len(&p.neighbors[l])).max().unwrap_or(0).max(1);
-            let pk = per.iter().map(|p| p.pools.get(l).map_or(0, |v| max_len(v))).max().unwrap_or(0).max(1);
+            let nk = per.iter().map(|p| p.neighbors[l].max_count()).max().unwrap_or(0).max(1);
+            let pk = per.iter().map(|p| p.pools.get(l).map_or(0, Rows::max_count)).max().unwrap_or(0).max(1);
             let mut level = PyramidLevel { lengths: lengths.clone(), neighbors_k: nk, ..Default::default() };
             let (mut off, mut next_off) = (0u32, 0u32);
             for (b, p) in per.iter().enumerate() {
                 level.points.extend_from_slice(&p.points[l]);
-                pad_into(&mut level.neighbors, &p.neighbors[l], nk, off, total as u32);
+                pad_rows_into(&mut level.neighbors, &p.neighbors[l], nk, off, total as u32);
                 if l + 1 < n_levels {
-                    pad_into(&mut level.pools, &p.pools[l], pk, off, total as u32);
+                    pad_rows_into(&mut level.pools, &p.pools[l], pk, off, total as u32);
                     level.upsamples.extend(p.upsamples[l].iter().map(|&i| i + next_off));
                 }
                 off += lengths[b] as u32;
@@ -212,8 +206,8 @@ impl InputPyramid {
 /// The pyramid of one cloud, with local indices and [`NONE`] for missing neighbours.
 struct CloudPyramid {
     points: Vec<Vec<[f32; 3]>>,
-    neighbors: Vec<Vec<Vec<u32>>>,
-    pools: Vec<Vec<Vec<u32>>>,
+    neighbors: Vec<Rows>,
+    pools: Vec<Rows>,
     upsamples: Vec<Vec<u32>>,
 }
 
@@ -225,18 +219,18 @@ impl CloudPyramid {
             let next = subsample_points(&points[l - 1], config.level_dl_m(l));
             points.push(next);
         }
+        // one cell grid per level (cells of the level's radius), used by its neighbours, the
+        // pooling from it and the upsampling to the level below
+        let grids: Vec<CellGrid> =
+            points.iter().enumerate().map(|(l, p)| CellGrid::new(p, config.level_radius_m(l))).collect();
         let mut out = Self { neighbors: Vec::new(), pools: Vec::new(), upsamples: Vec::new(), points: Vec::new() };
-        // one tree per level, used by its neighbours, the pooling from it and the upsampling to
-        // the level below
-        let trees: Vec<_> = points.iter().map(|p| tree_of(p)).collect();
         for l in 0..n_levels {
             let r = config.level_radius_m(l);
             let limit = config.backbone.neighbor_limits[l];
-            let tree = trees[l].as_ref();
-            out.neighbors.push(radius_neighbors(tree, &points[l], r, limit));
+            out.neighbors.push(grids[l].radius(&points[l], r, limit));
             if l + 1 < n_levels {
-                out.pools.push(radius_neighbors(tree, &points[l + 1], r, limit));
-                out.upsamples.push(nearest(trees[l + 1].as_ref(), &points[l]));
+                out.pools.push(grids[l].radius(&points[l + 1], r, limit));
+                out.upsamples.push(grids[l + 1].nearest(&points[l]));
             }
         }
         out.points = points;
@@ -244,34 +238,14 @@ impl CloudPyramid {
     }
 }
 
-fn tree_of(points: &[[f32; 3]]) -> Option<ImmutableKdTree<f32, 3>> {
-    ImmutableKdTree::new_from_slice(points).ok()
-}
-
-/// Up to `limit` neighbours of each query within `radius_m`, sorted by distance.
-pub(crate) fn radius_neighbors(
-    tree: Option<&ImmutableKdTree<f32, 3>>,
-    queries: &[[f32; 3]],
-    radius_m: f32,
-    limit: usize,
-) -> Vec<Vec<u32>> {
-    let (Some(tree), Some(k)) = (tree, NonZeroUsize::new(limit)) else { return vec![Vec::new(); queries.len()] };
-    queries
-        .par_iter()
-        .map(|q| {
-            let found = tree.query(q).nearest_n::<SquaredEuclidean<f32>>(k).within(radius_m * radius_m).execute();
-            found.iter().map(|r| r.item).collect()
-        })
-        .collect()
-}
-
-fn nearest(tree: Option<&ImmutableKdTree<f32, 3>>, queries: &[[f32; 3]]) -> Vec<u32> {
-    let Some(tree) = tree else { return vec![NONE; queries.len()] };
-    queries.par_iter().map(|q| tree.query(q).nearest_one::<SquaredEuclidean<f32>>().execute().item).collect()
-}
-
-fn max_len(lists: &[Vec<u32>]) -> usize {
-    lists.iter().map(Vec::len).max().unwrap_or(0)
+/// Appends the first `k` slots of each row of `rows`, offsetting indices by `offset` and
+/// padding with `shadow`.
+fn pad_rows_into(out: &mut Vec<u32>, rows: &Rows, k: usize, offset: u32, shadow: u32) {
+    for row in rows.idx.chunks(rows.width.max(1)) {
+        let used = &row[..k.min(row.len())];
+        out.extend(used.iter().map(|&i| if i == NONE { shadow } else { i + offset }));
+        out.extend(std::iter::repeat_n(shadow, k - used.len()));
+    }
 }
 
 /// Appends `lists` as rows of width `k`, offsetting indices by `offset` and padding with `shadow`.

@@ -27,16 +27,16 @@ pub fn grid_subsample(cloud: &Cloud, dl_m: f32) -> Cloud {
     let mut sums: Vec<[f64; 3]> = Vec::new();
     let mut counts: Vec<u32> = Vec::new();
     let mut feats: Vec<f64> = Vec::new();
-    let mut votes: Vec<[u32; 256]> = Vec::new();
+    // one vote slot per label value present (labels are small: 0..=4 in practice)
+    let n_labels = cloud.labels.iter().copied().max().map_or(0, |m| usize::from(m) + 1);
+    let mut votes: Vec<u32> = Vec::new();
     for (i, p) in cloud.points.iter().enumerate() {
         let key = pack_cell([(p[0] / dl_m).floor() as i32, (p[1] / dl_m).floor() as i32, (p[2] / dl_m).floor() as i32]);
         let c = *cell_of.entry(key).or_insert_with(|| {
             sums.push([0.0; 3]);
             counts.push(0);
             feats.extend(std::iter::repeat_n(0.0, dim));
-            if with_labels {
-                votes.push([0; 256]);
-            }
+            votes.extend(std::iter::repeat_n(0, n_labels));
             counts.len() - 1
         });
         for k in 0..3 {
@@ -47,7 +47,7 @@ pub fn grid_subsample(cloud: &Cloud, dl_m: f32) -> Cloud {
             *acc += f64::from(*f);
         }
         if with_labels {
-            votes[c][cloud.labels[i] as usize] += 1;
+            votes[c * n_labels + usize::from(cloud.labels[i])] += 1;
         }
     }
     let points = sums
@@ -62,7 +62,7 @@ pub fn grid_subsample(cloud: &Cloud, dl_m: f32) -> Cloud {
         feats.chunks(dim.max(1)).zip(&counts).flat_map(|(f, &n)| f.iter().map(move |v| (v / f64::from(n)) as f32));
     let features = if dim == 0 { Vec::new() } else { features.collect() };
     let labels = votes
-        .iter()
+        .chunks(n_labels.max(1))
         .map(|v| {
             let mut best = 0;
             for (l, &n) in v.iter().enumerate() {
@@ -77,8 +77,28 @@ pub fn grid_subsample(cloud: &Cloud, dl_m: f32) -> Cloud {
 }
 
 /// Grid subsampling of positions only (the pyramid levels > 0).
+/// Same cells, order and barycentres as [`grid_subsample`], without the copies.
 pub(crate) fn subsample_points(points: &[[f32; 3]], dl_m: f32) -> Vec<[f32; 3]> {
-    grid_subsample(&Cloud { points: points.to_vec(), features: Vec::new(), dim: 0, labels: Vec::new() }, dl_m).points
+    let mut cell_of: KeyMap<u32> = KeyMap::with_capacity_and_hasher(points.len() / 2, Default::default());
+    let mut sums: Vec<([f64; 3], u32)> = Vec::new();
+    for p in points {
+        let key = pack_cell([(p[0] / dl_m).floor() as i32, (p[1] / dl_m).floor() as i32, (p[2] / dl_m).floor() as i32]);
+        let c = *cell_of.entry(key).or_insert_with(|| {
+            sums.push(([0.0; 3], 0));
+            sums.len() as u32 - 1
+        });
+        let (s, n) = &mut sums[c as usize];
+        for k in 0..3 {
+            s[k] += f64::from(p[k]);
+        }
+        *n += 1;
+    }
+    sums.iter()
+        .map(|(s, n)| {
+            let n = f64::from(*n);
+            [(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32]
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -102,5 +122,8 @@ mod tests {
         assert_eq!(s.features[..2], [0.5, 0.5]);
         assert_eq!(s.labels, vec![2, 4]); // 2 vs 3 tie → 2
         assert_eq!(s.points[1], [0.5, 0.5, 0.5]);
+        assert_eq!(subsample_points(&cloud.points, 0.12), s.points);
+        let unlabelled = grid_subsample(&Cloud { labels: Vec::new(), ..cloud }, 0.12);
+        assert!(unlabelled.labels.is_empty());
     }
 }

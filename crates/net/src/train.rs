@@ -23,7 +23,7 @@ use crate::loss::{SogmTargets, sogm_loss};
 use crate::model::SogmNet;
 use crate::sampler::Sampler;
 use crate::train_config::{TrainConfig, TrainState};
-use crate::train_log::{LogRow, TrainLog};
+use crate::train_log::{LogRow, TrainLog, ValRow};
 
 /// Where the data is and what to do.
 #[derive(Debug)]
@@ -57,8 +57,8 @@ pub enum TrainEvent {
     },
     /// One optimiser step.
     Step(LogRow),
-    /// End-of-epoch validation: epoch, AP Total (standard, original variant).
-    Validation(usize, f64, f64),
+    /// End-of-epoch validation.
+    Validation(ValRow),
     /// A checkpoint was written.
     Checkpoint(PathBuf),
 }
@@ -252,9 +252,18 @@ pub fn train(
             let valid = model.valid();
             let report = evaluate(Some(&valid), &val_sessions, &val, &cfg.data, &cfg.net, &mut || {})?;
             let m = &report.methods[0];
-            let (a, o) = (report.summary(m, false).total, report.summary(m, true).total);
-            log.push_val(state.epoch, state.global_step, a, o)?;
-            on_event(TrainEvent::Validation(state.epoch, a, o));
+            let (s, o) = (report.summary(m, false), report.summary(m, true));
+            let recall = |t: f32| report.recall_at(m, t, 0.4);
+            let row = ValRow {
+                epoch: state.epoch,
+                step: state.global_step,
+                ap_total: s.total,
+                ap_total_original: o.total,
+                ap_at: [s.ap_1s, s.ap_2s, s.ap_3s],
+                recall_p04: [recall(1.0), recall(2.0)],
+            };
+            log.push_val(&row)?;
+            on_event(TrainEvent::Validation(row));
         }
         state.epoch += 1;
         state.step_in_epoch = 0;

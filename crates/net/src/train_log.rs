@@ -40,7 +40,25 @@ pub struct LogRow {
 }
 
 const HEADER: &str = "epoch,step,loss,ce_3d,init,prop,lr,frames,points,step_s";
-const VAL_HEADER: &str = "epoch,step,ap_total,ap_total_original";
+const VAL_HEADER: &str = "epoch,step,ap_total,ap_total_original,ap_1s,ap_2s,ap_3s,recall_p04_1s,recall_p04_2s";
+
+/// One end-of-epoch validation: the dynamic channel's APs and its recall at p > 0.4, the
+/// risk threshold of the planner's inflation (ref §7.1; NaN where a step has no positive).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ValRow {
+    /// Epoch.
+    pub epoch: usize,
+    /// Global step after the epoch.
+    pub step: u64,
+    /// AP Total (standard).
+    pub ap_total: f64,
+    /// AP Total, the original code's variant.
+    pub ap_total_original: f64,
+    /// AP at 1, 2 and 3 s.
+    pub ap_at: [f64; 3],
+    /// Recall at p > 0.4 at 1 and 2 s.
+    pub recall_p04: [f64; 2],
+}
 
 /// The open logs.
 #[derive(Debug)]
@@ -100,9 +118,12 @@ impl TrainLog {
     }
 
     /// Appends a validation result.
-    pub fn push_val(&mut self, epoch: usize, step: u64, ap: f64, ap_original: f64) -> DataResult<()> {
-        self.val.push((step, ap, ap_original));
-        self.append(crate::train::files::VAL_LOG, format!("{epoch},{step},{ap},{ap_original}"))
+    pub fn push_val(&mut self, v: &ValRow) -> DataResult<()> {
+        self.val.push((v.step, v.ap_total, v.ap_total_original));
+        let [a1, a2, a3] = v.ap_at;
+        let [r1, r2] = v.recall_p04;
+        let line = format!("{},{},{},{},{a1},{a2},{a3},{r1},{r2}", v.epoch, v.step, v.ap_total, v.ap_total_original);
+        self.append(crate::train::files::VAL_LOG, line)
     }
 
     /// Draws `curves.png`.

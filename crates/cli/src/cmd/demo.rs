@@ -448,8 +448,8 @@ pub(super) fn train_run(
             bar.set_message(format!("loss {:.4}", r.loss));
             bar.inc(1);
         }
-        TrainEvent::Validation(e, ap, _) => {
-            bar.println(format!("  epoch {e}: validation AP Total {:.2} %", 100.0 * ap))
+        TrainEvent::Validation(v) => {
+            bar.println(format!("  epoch {}: validation AP Total {:.2} %", v.epoch, 100.0 * v.ap_total))
         }
         TrainEvent::Checkpoint(_) => {}
     });

@@ -288,10 +288,17 @@ pub fn train(a: TrainArgs) -> Result<()> {
             bar.set_message(format!("train e{} loss {:.4} (prop {:.4}) {fps:.2} frames/s", r.epoch, r.loss, r.prop));
             bar.inc(1);
         }
-        TrainEvent::Validation(e, ap, o) => bar.println(format!(
-            "epoch {e}: validation AP Total {:.2} % (original code's AP {:.2} %)",
-            100.0 * ap,
-            100.0 * o
+        TrainEvent::Validation(v) => bar.println(format!(
+            "epoch {}: validation AP Total {:.2} % (original code's AP {:.2} %), AP 1/2/3 s {:.2}/{:.2}/{:.2} %, \
+             recall at p > 0.4: 1 s {:.2}, 2 s {:.2}",
+            v.epoch,
+            100.0 * v.ap_total,
+            100.0 * v.ap_total_original,
+            100.0 * v.ap_at[0],
+            100.0 * v.ap_at[1],
+            100.0 * v.ap_at[2],
+            v.recall_p04[0],
+            v.recall_p04[1],
         )),
         TrainEvent::Checkpoint(p) => bar.println(format!("checkpoint saved in {}", p.display())),
     });
