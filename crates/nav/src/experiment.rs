@@ -18,7 +18,6 @@ use crate::observe::GroundTruthLocalization;
 use crate::predict::Predictor;
 use crate::replay::RunTrace;
 use foresee_sim::{World, WorldInstance, builtin_world};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -286,7 +285,9 @@ pub fn run_experiment_with(
     if let Some(d) = dir {
         write_json(&d.join("experiment.json"), cfg)?;
     }
-    let jobs: Vec<(Method, usize)> = cfg.methods.iter().flat_map(|&m| (0..cfg.runs).map(move |i| (m, i))).collect();
+    // seed-major, taken in order from one queue: an interrupted experiment has about as many
+    // runs of every method (the results do not depend on the order)
+    let jobs: Vec<(Method, usize)> = (0..cfg.runs).flat_map(|i| cfg.methods.iter().map(move |&m| (m, i))).collect();
     let total = jobs.len();
     let done = AtomicUsize::new(0);
     let job = |&(method, run): &(Method, usize)| -> Result<RunRecord, NavError> {
@@ -327,16 +328,53 @@ pub fn run_experiment_with(
         progress(Progress { done: n, total, method, run, loaded: false });
         Ok(rec)
     };
-    let results: Vec<Result<RunRecord, NavError>> = if cfg.threads > 0 {
+    let next = AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<RunRecord, NavError>>>> =
+        jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    let work = || {
+        let workers = rayon::current_num_threads().min(jobs.len()).max(1);
+        rayon::scope(|s| {
+            for _ in 0..workers {
+                s.spawn(|_| {
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(j) = jobs.get(k) else { break };
+                        let r = job(j);
+                        let failed = r.is_err();
+                        if let Ok(mut slot) = slots[k].lock() {
+                            *slot = Some(r);
+                        }
+                        if failed {
+                            // stop handing out work; the first error is reported below
+                            next.store(jobs.len(), Ordering::Relaxed);
+                        }
+                    }
+                })
+            }
+        })
+    };
+    if cfg.threads > 0 {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(cfg.threads)
             .build()
             .map_err(|e| NavError::Config { field: "threads", reason: e.to_string() })?;
-        pool.install(|| jobs.par_iter().with_max_len(1).map(job).collect())
+        pool.install(work);
     } else {
-        jobs.par_iter().with_max_len(1).map(job).collect()
-    };
-    let runs = results.into_iter().collect::<Result<Vec<_>, _>>()?;
+        work();
+    }
+    let mut runs = Vec::with_capacity(jobs.len());
+    // jobs start in order, so every job before the first failure has finished: the first error
+    // in job order is the one reported
+    for slot in slots {
+        let r = slot.into_inner().ok().flatten().ok_or_else(|| NavError::Config {
+            field: "runs",
+            reason: "a run did not finish (an earlier run failed)".into(),
+        })?;
+        runs.push(r?);
+    }
+    // method-major, as in the tables
+    let order = |r: &RunRecord| (cfg.methods.iter().position(|&m| m == r.method).unwrap_or(usize::MAX), r.run);
+    runs.sort_by_key(order);
     let summaries = crate::report::summarize(&cfg.methods, &runs);
     Ok(ExperimentResults { config: cfg.clone(), runs, summaries })
 }
