@@ -332,13 +332,12 @@ pub(super) fn annotation_stage(
     let built = build_map(dataset, &map_cfg, &opts, &|e| bars.event(e));
     bars.clear();
     let built = built.context("map build")?;
-    println!(
-        "  map '{}': {} ground + {} permanent points{}",
-        built.map,
-        built.ground_points,
-        built.permanent_points,
-        if built.skipped { " (exists, skipped)" } else { "" }
-    );
+    if built.skipped {
+        // a skipped build does not count the stored map's points
+        println!("  map '{}' exists, skipped: {}", built.map, built.path.display());
+    } else {
+        println!("  map '{}': {} ground + {} permanent points", built.map, built.ground_points, built.permanent_points);
+    }
     let top = dir.join("map_labels.png");
     if !top.exists() && draw_map(&built.path, &[], &top)? {
         write_json(
