@@ -108,14 +108,6 @@ fn bench_neighbors(reps: usize) {
         }
         n
     });
-    if std::env::var_os("NET_BENCH_PARTS").is_some() {
-        let g0 = CellGrid::new(levels[0], config.level_radius_m(0));
-        let g1 = CellGrid::new(levels[1], config.level_radius_m(1));
-        let b = time(reps, || CellGrid::new(levels[0], config.level_radius_m(0)));
-        let r = time(reps, || g0.radius(levels[0], config.level_radius_m(0), limits[0]));
-        let n = time(reps, || g1.nearest(levels[0]));
-        println!("  level 0: build {b:.2} ms, radius {r:.2} ms, nearest {n:.2} ms");
-    }
     let sizes: Vec<usize> = levels.iter().map(|p| p.len()).collect();
     println!(
         "pyramid neighbours (cpu, points/level {sizes:?}): cell grid {grid:.2} ms | kiddo k-d tree {tree:.2} ms (×{:.2})",
