@@ -148,8 +148,11 @@ fn nav_experiment_small_world_resumes_and_replays() {
     let v: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).unwrap()).unwrap();
     assert_eq!(v["runs"][0]["metrics"]["reached_goal"], true, "{v}");
+    let run_json = dir.path().join("runs/LinSOGM/run_000.json");
+    let first = std::fs::read(&run_json).unwrap();
     let again = run();
     assert!(again.status.success());
+    assert_eq!(std::fs::read(&run_json).unwrap(), first, "a finished run is reused as it is");
     let gif = dir.path().join("r.gif");
     let out = foresee()
         .args(["nav", "replay"])
@@ -163,6 +166,33 @@ fn nav_experiment_small_world_resumes_and_replays() {
     let out = foresee().args(["nav", "experiment", "--methods", "teleport", "--out"]).arg(dir.path()).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown method 'teleport'"));
+
+    // another SRM is another experiment: the run is not reused
+    let original = foresee()
+        .args(["nav", "experiment", "--world", world, "--methods", "linsogm", "--runs", "1", "--density", "0.035"])
+        .args(["--seed0", "11", "--quiet", "--srm", "original", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(original.status.success(), "{}", String::from_utf8_lossy(&original.stderr));
+    let rerun: serde_json::Value = serde_json::from_slice(&std::fs::read(&run_json).unwrap()).unwrap();
+    let before: serde_json::Value = serde_json::from_slice(&first).unwrap();
+    assert_ne!(rerun["fingerprint"], before["fingerprint"]);
+
+    let bad = |args: &[&str]| {
+        let out =
+            foresee().args(["nav", "experiment", "--quiet", "--out"]).arg(dir.path()).args(args).output().unwrap();
+        assert!(!out.status.success(), "{args:?} accepted");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    assert!(bad(&["--srm", "fuzzy"]).contains("--srm 'fuzzy'"));
+    let cfg = dir.path().join("nav.toml");
+    std::fs::write(&cfg, "[srm]\npower = 3.0\nwobble = 1\n").unwrap();
+    let err = bad(&["--config", cfg.to_str().unwrap()]);
+    assert!(err.contains("nav.toml") && err.contains("wobble"), "{err}");
+    std::fs::write(&cfg, "[srm]\npower = -1.0\n").unwrap();
+    let err = bad(&["--config", cfg.to_str().unwrap()]);
+    assert!(err.contains("power"), "{err}");
 }
 
 #[test]

@@ -63,6 +63,15 @@ pub struct ExperimentArgs {
     /// DeepSOGM predicts every this many lidar frames (1: at 10 Hz; 2: at 5 Hz).
     #[arg(long, default_value_t = 2)]
     pub deep_every: usize,
+    /// A TOML file with a partial closed-loop configuration (`NavConfig`: `[sim]`, `[planner]`,
+    /// `[srm]`, …; missing fields keep their defaults).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// SOGM → SRM conversion for every method: `paper` (eqs. 3–7) or `original` (the onboard
+    /// code: soft hysteresis and a low-risk term that also reacts to probabilities below τ_risk).
+    /// Overrides the `[srm]` of --config.
+    #[arg(long)]
+    pub srm: Option<String>,
 }
 
 /// Arguments of `nav replay`.
@@ -125,8 +134,24 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
         let name = path.file_stem().map_or_else(|| a.world.clone(), |s| s.to_string_lossy().into_owned());
         (name, Some(text))
     };
+    let mut nav = match &a.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            toml::from_str::<foresee_nav::NavConfig>(&text)
+                .with_context(|| format!("{}: not a navigation config", path.display()))?
+        }
+        None => foresee_nav::NavConfig::default(),
+    };
+    match a.srm.as_deref() {
+        None => {}
+        Some("paper") => nav.srm = foresee_risk::SrmConfig::paper(),
+        Some("original") => nav.srm = foresee_risk::SrmConfig::original(),
+        Some(other) => bail!("--srm '{other}': expected `paper` or `original`"),
+    }
+    nav.srm.validate().context("the [srm] configuration")?;
     let cfg = ExperimentConfig {
         world,
+        nav,
         world_toml,
         methods,
         runs: a.runs,
