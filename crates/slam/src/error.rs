@@ -49,4 +49,7 @@ pub enum SlamError {
     /// The configuration is inconsistent.
     #[error("invalid configuration: {0}")]
     Config(String),
+    /// The pose graph of the loop closure could not be optimized.
+    #[error(transparent)]
+    PoseGraph(#[from] crate::pose_graph::PoseGraphError),
 }

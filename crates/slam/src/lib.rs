@@ -19,6 +19,7 @@ pub mod icp;
 pub mod loop_closure;
 pub mod map;
 pub mod normals;
+pub mod pose_graph;
 pub mod preprocess;
 pub mod slam;
 pub mod solve;

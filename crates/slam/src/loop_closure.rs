@@ -7,22 +7,18 @@
 //! de-skewed) on a local map built from the earlier frames' points as they were then, the
 //! registration is validated (converged, inlier ratio, point-to-plane RMS), and the edge joins
 //! an SE(3) pose graph (odometry edges = the relative SLAM poses, prior on the first pose)
-//! optimized with factrs' Levenberg–Marquardt (sparse Cholesky). factrs was chosen over a
-//! hand-written Gauss–Newton because its sparse solver and SE(3) manifold were a drop-in fit.
+//! optimized by Levenberg–Marquardt with an envelope Cholesky ([`crate::pose_graph`]), the
+//! first pose held fixed.
 
 use crate::config::{IcpConfig, LoopClosureConfig, MapConfig};
 use crate::icp::{Icp, IcpInput, IcpResult, IcpStatus};
 use crate::map::Map;
+use crate::pose_graph::{PoseEdge, optimize_poses};
 use crate::preprocess::PreparedFrame;
 use crate::{SlamError, geom::transform_point};
-use factrs::core::{BetweenResidual, GaussianNoise, Graph, LevenMarquardt, PriorResidual, SE3, SO3, Values};
-use factrs::traits::Optimizer;
 use foresee_core::{Iso3, Stamp};
-use nalgebra::{Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::Rng;
-
-use factrs::assign_symbols;
-assign_symbols!(X: SE3);
 
 /// A frame kept for loop closure and map rebuilding: its subsampled points, de-skewed and
 /// expressed in the sensor frame at the frame stamp.
@@ -183,20 +179,7 @@ pub fn register_loop<R: Rng + ?Sized>(
     Ok(LoopEdge { older, newer, older_from_newer: poses[older].inverse() * res.world_from_end, icp: res })
 }
 
-fn to_se3(p: &Iso3) -> SE3 {
-    let q = p.rotation.quaternion();
-    let t = p.translation.vector;
-    SE3::from_rot_trans(SO3::from_xyzw(q.i, q.j, q.k, q.w), factrs::core::Vector3::new(t.x, t.y, t.z))
-}
-
-fn from_se3(p: &SE3) -> Iso3 {
-    let r = p.rot();
-    let t = p.xyz();
-    let q = UnitQuaternion::from_quaternion(Quaternion::new(r.w(), r.x(), r.y(), r.z()));
-    Iso3::from_parts(Translation3::new(t[0], t[1], t[2]), q)
-}
-
-/// Optimizes the pose graph: a prior on pose 0, odometry edges between consecutive `poses`
+/// Optimizes the pose graph: pose 0 fixed, odometry edges between consecutive `poses`
 /// (their current relative transforms), and the loop edges. Returns corrected poses.
 pub fn optimize_pose_graph(
     poses: &[Iso3],
@@ -206,47 +189,28 @@ pub fn optimize_pose_graph(
     if poses.is_empty() {
         return Ok(Vec::new());
     }
-    let mut values = Values::new();
-    let mut graph = Graph::new();
-    for (k, p) in poses.iter().enumerate() {
-        values.insert(X(k as u32), to_se3(p));
+    let [odom_t, odom_r] = cfg.odom_sigma;
+    let [loop_t, loop_r] = cfg.loop_sigma;
+    let odometry = (1..poses.len()).map(|k| PoseEdge {
+        i: k - 1,
+        j: k,
+        i_from_j: poses[k - 1].inverse() * poses[k],
+        sigma_t_m: odom_t,
+        sigma_r_rad: odom_r,
+    });
+    let loops = edges.iter().map(|e| PoseEdge {
+        i: e.older,
+        j: e.newer,
+        i_from_j: e.older_from_newer,
+        sigma_t_m: loop_t,
+        sigma_r_rad: loop_r,
+    });
+    let graph: Vec<PoseEdge> = odometry.chain(loops).collect();
+    let solution = optimize_poses(poses, &graph, cfg.max_optimizer_iterations)?;
+    if !solution.poses.iter().all(foresee_core::pose::pose_is_finite) {
+        return Err(SlamError::NonFinitePose { what: "pose graph result" });
     }
-    let prior = GaussianNoise::<6>::from_split_sigma(1e-6, 1e-6);
-    graph.add_factor(factrs::fac![PriorResidual::new(to_se3(&poses[0])), X(0), prior]);
-    let odom = GaussianNoise::<6>::from_split_sigma(cfg.odom_sigma[1], cfg.odom_sigma[0]);
-    for k in 1..poses.len() {
-        let rel = poses[k - 1].inverse() * poses[k];
-        let noise = odom.clone();
-        graph.add_factor(factrs::fac![BetweenResidual::new(to_se3(&rel)), (X(k as u32 - 1), X(k as u32)), noise]);
-    }
-    let lc = GaussianNoise::<6>::from_split_sigma(cfg.loop_sigma[1], cfg.loop_sigma[0]);
-    for e in edges {
-        let noise = lc.clone();
-        graph.add_factor(factrs::fac![
-            BetweenResidual::new(to_se3(&e.older_from_newer)),
-            (X(e.older as u32), X(e.newer as u32)),
-            noise
-        ]);
-    }
-    let mut params = factrs::optimizers::LevenParams::default();
-    params.base.max_iterations = cfg.max_optimizer_iterations;
-    let mut opt = LevenMarquardt::new(params, graph);
-    let result = match opt.optimize(values) {
-        Ok(v) | Err(factrs::optimizers::OptError::MaxIterations(v)) => v,
-        Err(e) => return Err(SlamError::Config(format!("pose graph optimization failed: {e:?}"))),
-    };
-    let mut out = Vec::with_capacity(poses.len());
-    for k in 0..poses.len() {
-        let p = result
-            .get::<_, SE3>(X(k as u32))
-            .map(from_se3)
-            .ok_or_else(|| SlamError::Config(format!("pose graph lost pose {k}")))?;
-        if !foresee_core::pose::pose_is_finite(&p) {
-            return Err(SlamError::NonFinitePose { what: "pose graph result" });
-        }
-        out.push(p);
-    }
-    Ok(out)
+    Ok(solution.poses)
 }
 
 /// Offline loop closure over a whole session (ref §1.9 step 2, automated): detects and

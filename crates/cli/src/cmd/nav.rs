@@ -160,7 +160,6 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
         threads: a.threads,
         record_traces: a.traces,
         predictor_id: factory.as_ref().map(|f| f.1.clone()),
-        ..ExperimentConfig::default()
     };
     let total = (cfg.runs * cfg.methods.len()) as u64;
     let bar = progress::bar(a.quiet || a.json, total, "navigation runs", "runs");
