@@ -60,15 +60,17 @@ fn create_parent(path: &Path) -> Result<(), VizError> {
 pub fn save_png(path: &Path, canvas: &Canvas) -> Result<(), VizError> {
     create_parent(path)?;
     let tmp = tmp_of(path);
-    let result = image::save_buffer_with_format(
-        &tmp,
-        &canvas.pixels,
-        canvas.width(),
-        canvas.height(),
-        image::ExtendedColorType::Rgb8,
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| VizError::Encode { path: path.to_path_buf(), reason: e.to_string() });
+    let result = (|| {
+        let enc_err = |e: png::EncodingError| VizError::Encode { path: path.to_path_buf(), reason: e.to_string() };
+        let file = std::fs::File::create(&tmp).map_err(|source| VizError::Io { path: tmp.clone(), source })?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), canvas.width(), canvas.height());
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
+        let mut writer = enc.write_header().map_err(enc_err)?;
+        writer.write_image_data(&canvas.pixels).map_err(enc_err)?;
+        writer.finish().map_err(enc_err)
+    })();
     finish(path, &tmp, result)
 }
 
@@ -118,9 +120,14 @@ mod tests {
         a.disk(2.0, 1.5, 0.5, Rgb::PERSON);
         let p = dir.path().join("a.png");
         save_png(&p, &a).unwrap();
-        let img = image::open(&p).unwrap().to_rgb8();
-        assert_eq!(img.dimensions(), (40, 30));
-        assert_eq!(img.get_pixel(20, 15).0, Rgb::PERSON.0);
+        let file = std::io::BufReader::new(std::fs::File::open(&p).unwrap());
+        let mut reader = png::Decoder::new(file).read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!((info.width, info.height, info.color_type), (40, 30, png::ColorType::Rgb));
+        let at = |x: usize, y: usize| [buf[3 * (y * 40 + x)], buf[3 * (y * 40 + x) + 1], buf[3 * (y * 40 + x) + 2]];
+        assert_eq!(at(20, 15), Rgb::PERSON.0);
+        assert_eq!(at(0, 0), Rgb::WHITE.0);
         let g = dir.path().join("a.gif");
         save_gif(&g, &[a.clone(), Canvas::new(view, Rgb::BLACK)], 10).unwrap();
         assert!(std::fs::read(&g).unwrap().starts_with(b"GIF89a"));
