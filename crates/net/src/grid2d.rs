@@ -14,6 +14,7 @@
 //! with the index.
 
 use crate::config::GridConfig;
+use crate::neighbors::{NONE, Rows};
 
 /// Geometry of the 2D grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,34 +46,56 @@ impl Grid2d {
 
     /// For every cell (row-major), the indices of the points whose (x, y) lie within
     /// [`Self::pool_radius_m`] of the cell centre (z ignored, ref §3.3), closest first, at most
-    /// `max_pools`. Ties in distance keep the lower point index first.
-    pub fn pool_lists(&self, points: &[[f32; 3]]) -> Vec<Vec<u32>> {
-        let n = self.size;
+    /// `max_pools`. Ties in distance keep the lower point index first. The rows are as wide as
+    /// the fullest cell (at least one slot), padded with [`NONE`].
+    ///
+    /// Two passes over the points (count, then fill one flat candidate array), so nothing is
+    /// allocated per cell.
+    pub fn pool_rows(&self, points: &[[f32; 3]]) -> Rows {
+        let cells = self.size * self.size;
+        let mut start = vec![0u32; cells + 1];
+        self.for_each_pool(points, |cell, _, _| start[cell + 1] += 1);
+        for c in 0..cells {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut cand = vec![(0.0f32, 0u32); start[cells] as usize];
+        self.for_each_pool(points, |cell, d2, i| {
+            cand[fill[cell] as usize] = (d2, i);
+            fill[cell] += 1;
+        });
+        let counts: Vec<u32> = start.windows(2).map(|w| (w[1] - w[0]).min(self.max_pools as u32)).collect();
+        let width = counts.iter().copied().max().unwrap_or(0).max(1) as usize;
+        let mut idx = vec![NONE; cells * width];
+        for (c, w) in start.windows(2).enumerate() {
+            let seg = &mut cand[w[0] as usize..w[1] as usize];
+            // the points come in index order, so a stable sort on distance keeps ties by index
+            seg.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (slot, &(_, i)) in idx[c * width..].iter_mut().zip(seg.iter().take(counts[c] as usize)) {
+                *slot = i;
+            }
+        }
+        Rows { width, idx, counts }
+    }
+
+    /// Calls `f(cell, squared distance, point index)` for every point and every cell whose
+    /// pooling circle holds it, points in index order.
+    fn for_each_pool(&self, points: &[[f32; 3]], mut f: impl FnMut(usize, f32, u32)) {
+        let n = self.size as i64;
         let r2 = self.pool_radius_m().powi(2);
-        let h = (n as f32 - 1.0) / 2.0;
-        let mut cand: Vec<Vec<(f32, u32)>> = vec![Vec::new(); n * n];
+        let h = (self.size as f32 - 1.0) / 2.0;
         for (i, p) in points.iter().enumerate() {
-            let (u, v) = (p[0] / self.cell_m + h, p[1] / self.cell_m + h);
-            let (cu, cv) = (u.round() as i64, v.round() as i64);
-            for row in cv - 1..=cv + 1 {
-                for col in cu - 1..=cu + 1 {
-                    if row < 0 || col < 0 || row >= n as i64 || col >= n as i64 {
-                        continue;
-                    }
+            let (cu, cv) = ((p[0] / self.cell_m + h).round() as i64, (p[1] / self.cell_m + h).round() as i64);
+            for row in cv.saturating_sub(1).max(0)..=cv.saturating_add(1).min(n - 1) {
+                for col in cu.saturating_sub(1).max(0)..=cu.saturating_add(1).min(n - 1) {
                     let c = self.cell_centre(row as usize, col as usize);
                     let d2 = (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2);
                     if d2 <= r2 {
-                        cand[row as usize * n + col as usize].push((d2, i as u32));
+                        f((row * n + col) as usize, d2, i as u32);
                     }
                 }
             }
         }
-        cand.into_iter()
-            .map(|mut c| {
-                c.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                c.into_iter().take(self.max_pools).map(|(_, i)| i).collect()
-            })
-            .collect()
     }
 }
 
@@ -99,7 +122,8 @@ mod tests {
                 [((t * 7.3).sin()) * 0.55, ((t * 3.1).cos()) * 0.55, t % 1.0]
             })
             .collect();
-        let lists = g.pool_lists(&pts);
+        let rows = g.pool_rows(&pts);
+        assert_eq!(rows.width, rows.max_count().max(1));
         for row in 0..9 {
             for col in 0..9 {
                 let c = g.cell_centre(row, col);
@@ -111,7 +135,8 @@ mod tests {
                     .collect();
                 want.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                 let want: Vec<u32> = want.into_iter().take(3).map(|x| x.1).collect();
-                assert_eq!(lists[row * 9 + col], want, "cell {row},{col}");
+                assert_eq!(rows.row(row * 9 + col), &want[..], "cell {row},{col}");
+                assert!(rows.idx[(row * 9 + col) * rows.width..][want.len()..rows.width].iter().all(|&i| i == NONE));
             }
         }
     }

@@ -86,11 +86,11 @@ impl InputPyramid {
         }
         let per_cloud: Vec<CloudPyramid> = clouds.par_iter().map(|c| CloudPyramid::build(&c.points, config)).collect();
         let grid = Grid2d::from_config(&config.grid);
-        let grid_lists: Vec<Vec<Vec<u32>>> = clouds.par_iter().map(|c| grid.pool_lists(&c.points)).collect();
-        Ok(Self::stack(clouds, per_cloud, grid_lists, config))
+        let grid_rows: Vec<Rows> = clouds.par_iter().map(|c| grid.pool_rows(&c.points)).collect();
+        Ok(Self::stack(clouds, per_cloud, grid_rows, config))
     }
 
-    fn stack(clouds: &[Cloud], per: Vec<CloudPyramid>, grid_lists: Vec<Vec<Vec<u32>>>, config: &NetConfig) -> Self {
+    fn stack(clouds: &[Cloud], per: Vec<CloudPyramid>, grid_rows: Vec<Rows>, config: &NetConfig) -> Self {
         let n_levels = config.backbone.num_levels;
         let mut levels = Vec::with_capacity(n_levels);
         for l in 0..n_levels {
@@ -118,11 +118,11 @@ impl InputPyramid {
             levels.push(level);
         }
         let n0 = levels[0].points.len() as u32;
-        let gk = grid_lists.iter().flatten().map(Vec::len).max().unwrap_or(0).max(1);
+        let gk = grid_rows.iter().map(Rows::max_count).max().unwrap_or(0).max(1);
         let mut grid_pools = Vec::new();
         let mut off = 0u32;
-        for (b, lists) in grid_lists.iter().enumerate() {
-            pad_into(&mut grid_pools, lists, gk, off, n0);
+        for (b, rows) in grid_rows.iter().enumerate() {
+            pad_rows_into(&mut grid_pools, rows, gk, off, n0);
             off += levels[0].lengths[b] as u32;
         }
         Self {
@@ -245,14 +245,6 @@ fn pad_rows_into(out: &mut Vec<u32>, rows: &Rows, k: usize, offset: u32, shadow:
         let used = &row[..k.min(row.len())];
         out.extend(used.iter().map(|&i| if i == NONE { shadow } else { i + offset }));
         out.extend(std::iter::repeat_n(shadow, k - used.len()));
-    }
-}
-
-/// Appends `lists` as rows of width `k`, offsetting indices by `offset` and padding with `shadow`.
-fn pad_into(out: &mut Vec<u32>, lists: &[Vec<u32>], k: usize, offset: u32, shadow: u32) {
-    for row in lists {
-        out.extend(row.iter().take(k).map(|&i| if i == NONE { shadow } else { i + offset }));
-        out.extend(std::iter::repeat_n(shadow, k - row.len().min(k)));
     }
 }
 
