@@ -360,6 +360,16 @@ mod tests {
         Iso3::new(Vector3::new(t * v(), t * v(), t * v()), Vector3::new(r * v(), r * v(), r * v()))
     }
 
+    /// `n` poses from the identity, each a random step (`t` m, `r` rad) from the last.
+    fn random_chain(rng: &mut ChaCha8Rng, n: usize, t: f64, r: f64) -> Vec<Iso3> {
+        let mut poses = vec![Iso3::identity()];
+        for _ in 1..n {
+            let step = random_pose(rng, t, r);
+            poses.push(poses.last().unwrap() * step);
+        }
+        poses
+    }
+
     fn edge(poses: &[Iso3], i: usize, j: usize, st: f64, sr: f64) -> PoseEdge {
         PoseEdge { i, j, i_from_j: poses[i].inverse() * poses[j], sigma_t_m: st, sigma_r_rad: sr }
     }
@@ -404,11 +414,7 @@ mod tests {
     #[test]
     fn consistent_measurements_leave_the_poses_unchanged() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let mut poses = vec![Iso3::identity()];
-        for _ in 1..30 {
-            let step = random_pose(&mut rng, 0.5, 0.2);
-            poses.push(poses.last().unwrap() * step);
-        }
+        let poses = random_chain(&mut rng, 30, 0.5, 0.2);
         let mut edges: Vec<PoseEdge> = (1..30).map(|k| edge(&poses, k - 1, k, 0.02, 0.005)).collect();
         edges.push(edge(&poses, 3, 27, 0.02, 0.002));
         let sol = optimize_poses(&poses, &edges, 20).unwrap();
@@ -449,11 +455,7 @@ mod tests {
     #[test]
     fn noisy_graph_reaches_a_minimum() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let mut truth = vec![Iso3::identity()];
-        for _ in 1..60 {
-            let step = random_pose(&mut rng, 0.4, 0.15);
-            truth.push(truth.last().unwrap() * step);
-        }
+        let truth = random_chain(&mut rng, 60, 0.4, 0.15);
         let noisy =
             |rng: &mut ChaCha8Rng, e: PoseEdge| PoseEdge { i_from_j: e.i_from_j * random_pose(rng, 0.03, 0.01), ..e };
         let mut edges: Vec<PoseEdge> = (1..60).map(|k| noisy(&mut rng, edge(&truth, k - 1, k, 0.02, 0.005))).collect();
