@@ -33,7 +33,6 @@ pub use observe::{GroundTruthLocalization, Localization};
 pub use predict::{DeepSogm, DelayLine, PredictInput, Predictor};
 pub use replay::{ReplayOptions, RunTrace, render_trace_gif};
 pub mod experiment;
-pub mod font;
 pub mod plot;
 pub mod report;
 

@@ -3,8 +3,8 @@
 
 use crate::error::NavError;
 use crate::experiment::ExperimentResults;
-use crate::font::{draw_text, draw_text_vertical, text_width};
 use crate::report::{METRICS, quantile};
+use foresee_viz::font::{draw_text, draw_text_vertical, fmt_tick, text_width, tick_step};
 use foresee_viz::{Canvas, Rgb, View, save_png};
 use std::path::{Path, PathBuf};
 
@@ -27,36 +27,6 @@ const PALETTE: [Rgb; 8] = [
     Rgb([240, 228, 66]),
 ];
 
-fn hline(c: &mut Canvas, x0: i64, x1: i64, y: i64, color: Rgb) {
-    for x in x0.min(x1)..=x0.max(x1) {
-        c.put(x, y, color);
-    }
-}
-
-fn vline(c: &mut Canvas, x: i64, y0: i64, y1: i64, color: Rgb) {
-    for y in y0.min(y1)..=y0.max(y1) {
-        c.put(x, y, color);
-    }
-}
-
-/// A "nice" tick step for a span.
-fn tick_step(span: f64) -> f64 {
-    let raw = (span / 5.0).max(1e-12);
-    let mag = 10f64.powf(raw.log10().floor());
-    [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|m| m * mag).find(|s| *s >= raw).unwrap_or(10.0 * mag)
-}
-
-fn fmt_tick(v: f64, step: f64) -> String {
-    let digits = (0..6).find(|&d| {
-        let x = step * 10f64.powi(d);
-        (x - x.round()).abs() < 1e-6 * x.max(1.0)
-    });
-    let digits = digits.unwrap_or(6) as usize;
-    // No "-0" for a tick that is zero up to rounding.
-    let v = if v.abs() < 1e-6 * step { 0.0 } else { v };
-    format!("{v:.digits$}")
-}
-
 /// Draws one panel with its top-left corner at `(x0, y0)`.
 fn panel(c: &mut Canvas, x0: i64, y0: i64, title: &str, series: &[(String, Vec<f64>)]) {
     let w = BOX_W * series.len() as i64;
@@ -76,7 +46,7 @@ fn panel(c: &mut Canvas, x0: i64, y0: i64, title: &str, series: &[(String, Vec<f
     let mut t = (lo / step).ceil() * step;
     while t <= hi + 1e-12 {
         let y = y_of(t);
-        hline(c, x0, x0 + w, y, grid);
+        c.hline_px(x0, x0 + w, y, grid);
         let label = fmt_tick(t, step);
         draw_text(c, x0 - 6 - text_width(&label, 1), y - 3, &label, 1, Rgb::BLACK);
         t += step;
@@ -97,19 +67,19 @@ fn panel(c: &mut Canvas, x0: i64, y0: i64, title: &str, series: &[(String, Vec<f
         let half = BOX_W / 4;
         let color = PALETTE[i % PALETTE.len()];
         for y in y_of(q3)..=y_of(q1) {
-            hline(c, cx - half, cx + half, y, color);
+            c.hline_px(cx - half, cx + half, y, color);
         }
         for (a, b) in [(y_of(q3), y_of(hi_w)), (y_of(q1), y_of(lo_w))] {
-            vline(c, cx, a, b, Rgb::BLACK);
+            c.vline_px(cx, a, b, Rgb::BLACK);
         }
-        hline(c, cx - half / 2, cx + half / 2, y_of(hi_w), Rgb::BLACK);
-        hline(c, cx - half / 2, cx + half / 2, y_of(lo_w), Rgb::BLACK);
-        vline(c, cx - half, y_of(q3), y_of(q1), Rgb::BLACK);
-        vline(c, cx + half, y_of(q3), y_of(q1), Rgb::BLACK);
-        hline(c, cx - half, cx + half, y_of(q3), Rgb::BLACK);
-        hline(c, cx - half, cx + half, y_of(q1), Rgb::BLACK);
+        c.hline_px(cx - half / 2, cx + half / 2, y_of(hi_w), Rgb::BLACK);
+        c.hline_px(cx - half / 2, cx + half / 2, y_of(lo_w), Rgb::BLACK);
+        c.vline_px(cx - half, y_of(q3), y_of(q1), Rgb::BLACK);
+        c.vline_px(cx + half, y_of(q3), y_of(q1), Rgb::BLACK);
+        c.hline_px(cx - half, cx + half, y_of(q3), Rgb::BLACK);
+        c.hline_px(cx - half, cx + half, y_of(q1), Rgb::BLACK);
         for dy in 0..2 {
-            hline(c, cx - half, cx + half, y_of(med) + dy, Rgb::BLACK);
+            c.hline_px(cx - half, cx + half, y_of(med) + dy, Rgb::BLACK);
         }
         for &x in v.iter().filter(|&&x| x < lo_w || x > hi_w) {
             let y = y_of(x);
@@ -119,10 +89,10 @@ fn panel(c: &mut Canvas, x0: i64, y0: i64, title: &str, series: &[(String, Vec<f
         }
     }
     // Frame and title.
-    hline(c, x0, x0 + w, y0, Rgb::BLACK);
-    hline(c, x0, x0 + w, y0 + PANEL_H, Rgb::BLACK);
-    vline(c, x0, y0, y0 + PANEL_H, Rgb::BLACK);
-    vline(c, x0 + w, y0, y0 + PANEL_H, Rgb::BLACK);
+    c.hline_px(x0, x0 + w, y0, Rgb::BLACK);
+    c.hline_px(x0, x0 + w, y0 + PANEL_H, Rgb::BLACK);
+    c.vline_px(x0, y0, y0 + PANEL_H, Rgb::BLACK);
+    c.vline_px(x0 + w, y0, y0 + PANEL_H, Rgb::BLACK);
     draw_text_vertical(c, x0 - LEFT + 4, y0 + PANEL_H / 2 + text_width(title, 1) / 2, title, 1, Rgb::BLACK);
 }
 
@@ -155,19 +125,4 @@ pub fn write_box_plots(results: &ExperimentResults, dir: &Path) -> Result<Vec<Pa
         paths.push(path);
     }
     Ok(paths)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ticks_are_nice() {
-        assert_eq!(tick_step(10.0), 2.0);
-        assert_eq!(tick_step(0.9), 0.2);
-        assert_eq!(fmt_tick(0.4, 0.2), "0.4");
-        assert_eq!(fmt_tick(120.0, 20.0), "120");
-        assert_eq!(fmt_tick(0.25, 0.25), "0.25");
-        assert_eq!(fmt_tick(-1e-17, 2.0), "0");
-    }
 }

@@ -1,14 +1,16 @@
 //! The CSV logs of a training run (`log.csv` per step, `val.csv` per epoch) and the picture of
-//! the curves (`curves.png`, drawn with foresee-viz: no fonts; the axes' ranges are in the CSV).
+//! the curves (`curves.png`, drawn with foresee-viz and its bitmap font).
 //!
-//! `curves.png`: top panel, log10 of the total loss (blue) and of the propagation loss
-//! (orange) against the step, between the smallest and the largest value logged; bottom
-//! panel, the validation AP Total (green) and the original code's variant (purple) in [0, 1]
-//! against the step; grid lines every tenth of the range.
+//! `curves.png`: top panel, the total loss (blue) and the propagation loss (orange) against
+//! the step on a log scale, between the smallest and the largest value logged; bottom panel,
+//! the validation AP Total (green, a dot per validation) and the original code's variant
+//! (purple) in %, from 0 to 1.1 × the best value; tick labels on both axes, a title and a
+//! legend on each panel.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use foresee_viz::font::{draw_text, fmt_tick, text_width, tick_step};
 use foresee_viz::{Canvas, Rgb, View, save_png};
 
 use crate::data::DataResult;
@@ -131,38 +133,196 @@ impl TrainLog {
         if self.rows.is_empty() {
             return Ok(());
         }
-        let last = self.rows.iter().map(|r| r.0).max().unwrap_or(1).max(1) as f64;
-        let view = View { x_min: 0.0, y_min: 0.0, px_per_m: 1.0, width: 800, height: 500 };
-        let mut c = Canvas::new(view, Rgb::WHITE);
-        let (top, bottom) = ((270.0, 490.0), (10.0, 230.0));
-        for panel in [top, bottom] {
-            for k in 0..=10 {
-                let y = panel.0 + (panel.1 - panel.0) * k as f64 / 10.0;
-                c.line((10.0, y), (790.0, y), 1.0, Rgb([225, 225, 225]));
-                let x = 10.0 + 780.0 * k as f64 / 10.0;
-                c.line((x, panel.0), (x, panel.1), 1.0, Rgb([225, 225, 225]));
-            }
-        }
+        Ok(save_png(&self.dir.join(crate::train::files::CURVES), &self.figure())?)
+    }
+
+    /// The picture of the curves (see the module's documentation).
+    pub fn figure(&self) -> Canvas {
+        const BLUE: Rgb = Rgb([30, 90, 200]);
+        const ORANGE: Rgb = Rgb([230, 140, 20]);
+        const GREEN: Rgb = Rgb([0, 160, 60]);
+        const PURPLE: Rgb = Rgb([140, 60, 180]);
+        let last = self.rows.iter().map(|r| r.0).chain(self.val.iter().map(|v| v.0)).max().unwrap_or(1).max(1);
+        let mut c = Canvas::new(View { x_min: 0.0, y_min: 0.0, px_per_m: 1.0, width: W, height: H }, Rgb::WHITE);
         let logs: Vec<f64> =
             self.rows.iter().flat_map(|r| [r.1, r.2]).filter(|v| *v > 0.0).map(|v| f64::from(v).log10()).collect();
         let (lo, hi) = logs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
-        let span = (hi - lo).max(1e-6);
-        let px = |step: u64| 10.0 + 780.0 * step as f64 / last;
-        let mut series = |pts: Vec<(f64, f64)>, panel: (f64, f64), color: Rgb| {
-            for w in pts.windows(2) {
-                let y = |v: f64| panel.0 + (panel.1 - panel.0) * v;
-                c.line((w[0].0, y(w[0].1)), (w[1].0, y(w[1].1)), 2.0, color);
+        let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + 1e-3)) } else { (0.0, 1.0) };
+        let loss = Panel { top: 40, range: (lo, hi) };
+        let aps = self.val.iter().flat_map(|v| [v.1, v.2]).filter(|v| v.is_finite());
+        let ap_hi = (100.0 * aps.fold(0.0f64, f64::max) * 1.1).clamp(1.0, 100.0);
+        let ap = Panel { top: 330, range: (0.0, ap_hi) };
+        loss.axes(&mut c, last, "LOSS (LOG SCALE): TOTAL", BLUE, "PROPAGATION", ORANGE, |t| {
+            let v = 10f64.powf(t);
+            if v >= 100.0 {
+                format!("{v:.0}")
+            } else if v >= 1.0 {
+                format!("{v:.2}")
+            } else {
+                format!("{v:.3}")
             }
-        };
-        let norm = |v: f32| if v > 0.0 { (f64::from(v).log10() - lo) / span } else { 0.0 };
-        series(self.rows.iter().map(|r| (px(r.0), norm(r.1))).collect(), top, Rgb([30, 90, 200]));
-        series(self.rows.iter().map(|r| (px(r.0), norm(r.2))).collect(), top, Rgb([230, 140, 20]));
-        let ok = |v: f64| if v.is_finite() { v } else { 0.0 };
-        series(self.val.iter().map(|v| (px(v.0), ok(v.1))).collect(), bottom, Rgb([0, 160, 60]));
-        series(self.val.iter().map(|v| (px(v.0), ok(v.2))).collect(), bottom, Rgb([140, 60, 180]));
+        });
+        ap.axes(&mut c, last, "VALIDATION AP TOTAL (%)", GREEN, "ORIGINAL VARIANT", PURPLE, |t| {
+            fmt_tick(t, tick_step(ap_hi))
+        });
+        let log10 = |v: f32| if v > 0.0 { f64::from(v).log10() } else { lo };
+        loss.series(&mut c, last, self.rows.iter().map(|r| (r.0, log10(r.1))), BLUE);
+        loss.series(&mut c, last, self.rows.iter().map(|r| (r.0, log10(r.2))), ORANGE);
+        let pct = |v: f64| if v.is_finite() { 100.0 * v } else { 0.0 };
+        ap.series(&mut c, last, self.val.iter().map(|v| (v.0, pct(v.1))), GREEN);
+        ap.series(&mut c, last, self.val.iter().map(|v| (v.0, pct(v.2))), PURPLE);
         for v in &self.val {
-            c.disk(px(v.0), bottom.0 + (bottom.1 - bottom.0) * ok(v.1), 3.0, Rgb([0, 160, 60]));
+            let (x, y) = ap.at(last, v.0, pct(v.1));
+            c.disk(x, f64::from(H) - y, 3.0, GREEN);
         }
-        Ok(save_png(&self.dir.join(crate::train::files::CURVES), &c)?)
+        draw_text(
+            &mut c,
+            LEFT + (RIGHT - LEFT) / 2 - text_width("STEP", 1) / 2,
+            i64::from(H) - 14,
+            "STEP",
+            1,
+            Rgb::BLACK,
+        );
+        c
+    }
+}
+
+/// Size of `curves.png` and the horizontal extent of its panels, pixels.
+const W: u32 = 860;
+const H: u32 = 580;
+const LEFT: i64 = 70;
+const RIGHT: i64 = 840;
+const PANEL_H: i64 = 200;
+
+/// One panel of `curves.png`: its top row and its value range.
+struct Panel {
+    top: i64,
+    range: (f64, f64),
+}
+
+impl Panel {
+    /// Pixel (column, row) of `value` at `step`.
+    fn at(&self, last: u64, step: u64, value: f64) -> (f64, f64) {
+        let x = LEFT as f64 + (RIGHT - LEFT) as f64 * step as f64 / last as f64;
+        let f = ((value - self.range.0) / (self.range.1 - self.range.0)).clamp(0.0, 1.0);
+        (x, (self.top + PANEL_H) as f64 - PANEL_H as f64 * f)
+    }
+
+    /// Polyline of a series (`c.line` takes y upwards: rows are flipped).
+    fn series(&self, c: &mut Canvas, last: u64, pts: impl Iterator<Item = (u64, f64)>, color: Rgb) {
+        let pts: Vec<(f64, f64)> = pts.map(|(s, v)| self.at(last, s, v)).collect();
+        for w in pts.windows(2) {
+            c.line((w[0].0, f64::from(H) - w[0].1), (w[1].0, f64::from(H) - w[1].1), 2.0, color);
+        }
+    }
+
+    /// Frame, grid, tick labels on both axes, and the title with the two series' legend.
+    #[allow(clippy::too_many_arguments)]
+    fn axes(
+        &self,
+        c: &mut Canvas,
+        last: u64,
+        title: &str,
+        color_a: Rgb,
+        name_b: &str,
+        color_b: Rgb,
+        label: impl Fn(f64) -> String,
+    ) {
+        let grid = Rgb([225, 225, 225]);
+        let bottom = self.top + PANEL_H;
+        let (lo, hi) = self.range;
+        let step = tick_step(hi - lo);
+        let mut t = (lo / step).ceil() * step;
+        while t <= hi + 1e-9 * step {
+            let row = self.at(last, 0, t).1.round() as i64;
+            c.hline_px(LEFT, RIGHT, row, grid);
+            let s = label(t);
+            draw_text(c, LEFT - 6 - text_width(&s, 1), row - 3, &s, 1, Rgb::BLACK);
+            t += step;
+        }
+        let xstep = tick_step(last as f64).max(1.0);
+        let mut s = 0.0;
+        while s <= last as f64 + 1e-9 {
+            let col = self.at(last, s as u64, lo).0.round() as i64;
+            c.vline_px(col, self.top, bottom, grid);
+            let txt = fmt_tick(s, xstep);
+            draw_text(c, col - text_width(&txt, 1) / 2, bottom + 6, &txt, 1, Rgb::BLACK);
+            s += xstep;
+        }
+        for row in [self.top, bottom] {
+            c.hline_px(LEFT, RIGHT, row, Rgb::BLACK);
+        }
+        for col in [LEFT, RIGHT] {
+            c.vline_px(col, self.top, bottom, Rgb::BLACK);
+        }
+        let row = self.top - 16;
+        draw_text(c, LEFT, row, title, 1, color_a);
+        let x = LEFT + text_width(title, 1) + 12;
+        draw_text(c, x, row, "AND", 1, Rgb::BLACK);
+        draw_text(c, x + text_width("AND ", 1) + 6, row, name_b, 1, color_b);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(step: u64, loss: f32) -> LogRow {
+        LogRow {
+            epoch: 0,
+            step,
+            loss,
+            ce_3d: 0.1,
+            init: 0.1,
+            prop: loss / 2.0,
+            lr: 0.01,
+            frames: 1,
+            points: 9,
+            step_s: 1.0,
+        }
+    }
+
+    #[test]
+    fn curves_have_labelled_axes_and_both_series() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log = TrainLog::open(dir.path(), 0, 0, false).unwrap();
+        for s in 0..50u64 {
+            log.push(&row(s, 10.0 / (1.0 + s as f32))).unwrap();
+        }
+        for e in 0..5usize {
+            let v = 0.04 * (e + 1) as f64;
+            let val = ValRow {
+                epoch: e,
+                step: 10 * (e as u64 + 1) - 1,
+                ap_total: v,
+                ap_total_original: v * 0.9,
+                ap_at: [v; 3],
+                recall_p04: [v; 2],
+            };
+            log.push_val(&val).unwrap();
+        }
+        log.plot().unwrap();
+        assert!(dir.path().join(crate::train::files::CURVES).exists());
+        let c = log.figure();
+        let count = |cols: std::ops::Range<i64>, rows: std::ops::Range<i64>, color: Rgb| {
+            cols.flat_map(|x| rows.clone().map(move |y| (x, y)))
+                .filter(|&(x, y)| c.get(x as u32, y as u32) == Some(color))
+                .count()
+        };
+        // Tick labels left of both panels, a title above each, step labels below the lower one.
+        let loss_rows = 40..40 + PANEL_H;
+        let ap_rows = 330..330 + PANEL_H;
+        assert!(count(0..LEFT - 2, loss_rows.clone(), Rgb::BLACK) > 30);
+        assert!(count(0..LEFT - 2, ap_rows.clone(), Rgb::BLACK) > 30);
+        assert!(count(LEFT..RIGHT, 330 + PANEL_H + 2..H as i64, Rgb::BLACK) > 30);
+        // The loss falls from the top of its panel to the bottom: blue near both edges.
+        let blue = Rgb([30, 90, 200]);
+        assert!(count(LEFT..LEFT + 20, 38..60, blue) > 0);
+        assert!(count(RIGHT - 40..RIGHT + 2, 40 + PANEL_H - 30..42 + PANEL_H, blue) > 0);
+        // The best AP (20 %) sits at 1/1.1 of the AP panel's height.
+        let green = Rgb([0, 160, 60]);
+        let top_green = ap_rows.clone().find(|&y| count(LEFT..RIGHT + 4, y..y + 1, green) > 0).unwrap();
+        let expected = 330 + PANEL_H - (PANEL_H as f64 / 1.1).round() as i64;
+        assert!((top_green - expected).abs() <= 4, "{top_green} vs {expected}");
     }
 }

@@ -81,6 +81,20 @@ impl Canvas {
         self.pixels[i..i + 3].copy_from_slice(&c.0);
     }
 
+    /// A one-pixel horizontal line in pixel coordinates, from column `x0` to `x1` inclusive.
+    pub fn hline_px(&mut self, x0: i64, x1: i64, row: i64, c: Rgb) {
+        for x in x0.min(x1)..=x0.max(x1) {
+            self.put(x, row, c);
+        }
+    }
+
+    /// A one-pixel vertical line in pixel coordinates, from row `y0` to `y1` inclusive.
+    pub fn vline_px(&mut self, col: i64, y0: i64, y1: i64, c: Rgb) {
+        for y in y0.min(y1)..=y0.max(y1) {
+            self.put(col, y, c);
+        }
+    }
+
     /// Blends one pixel toward `c` by `alpha` in [0, 1].
     #[inline]
     pub fn blend(&mut self, col: i64, row: i64, c: Rgb, alpha: f32) {

@@ -4,6 +4,7 @@
 
 pub mod canvas;
 pub mod color;
+pub mod font;
 pub mod output;
 
 pub use canvas::{Canvas, View};

@@ -1,7 +1,8 @@
 //! A tiny 5 × 7 bitmap font (upper case, digits, a few signs) for plot labels: no font
-//! file is needed. Lower case is drawn as upper case; unknown characters as a box.
+//! file is needed. Lower case is drawn as upper case; unknown characters as a box. Also the
+//! "nice" tick steps and labels of plot axes.
 
-use foresee_viz::{Canvas, Rgb};
+use crate::{Canvas, Rgb};
 
 /// Glyph rows, top first; bit 4 is the leftmost pixel.
 fn glyph(c: char) -> [u8; 7] {
@@ -101,5 +102,57 @@ pub fn draw_text_vertical(canvas: &mut Canvas, col: i64, row: i64, text: &str, s
                 }
             }
         }
+    }
+}
+
+/// A "nice" tick step for a span.
+pub fn tick_step(span: f64) -> f64 {
+    let raw = (span / 5.0).max(1e-12);
+    let mag = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|m| m * mag).find(|s| *s >= raw).unwrap_or(10.0 * mag)
+}
+
+/// The label of tick `v`, with as many decimals as the tick step `step` needs.
+pub fn fmt_tick(v: f64, step: f64) -> String {
+    let digits = (0..6).find(|&d| {
+        let x = step * 10f64.powi(d);
+        (x - x.round()).abs() < 1e-6 * x.max(1.0)
+    });
+    let digits = digits.unwrap_or(6) as usize;
+    // No "-0" for a tick that is zero up to rounding.
+    let v = if v.abs() < 1e-6 * step { 0.0 } else { v };
+    format!("{v:.digits$}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_nice() {
+        assert_eq!(tick_step(10.0), 2.0);
+        assert_eq!(tick_step(0.9), 0.2);
+        assert_eq!(fmt_tick(0.4, 0.2), "0.4");
+        assert_eq!(fmt_tick(120.0, 20.0), "120");
+        assert_eq!(fmt_tick(0.25, 0.25), "0.25");
+        assert_eq!(fmt_tick(-1e-17, 2.0), "0");
+    }
+
+    #[test]
+    fn glyphs_are_drawn_pixel_for_pixel() {
+        let view = crate::View { x_min: 0.0, y_min: 0.0, px_per_m: 1.0, width: 40, height: 20 };
+        let mut c = Canvas::new(view, Rgb::WHITE);
+        // '1' has 1 + 2 + 4 × 1 + 3 = 10 pixels set; at scale 2 each is a 2 × 2 block.
+        draw_text(&mut c, 0, 0, "1", 1, Rgb::BLACK);
+        draw_text(&mut c, 10, 0, "1", 2, Rgb::BLACK);
+        let black = |cols: std::ops::Range<u32>| {
+            cols.flat_map(|x| (0..20).map(move |y| (x, y))).filter(|&(x, y)| c.get(x, y) == Some(Rgb::BLACK)).count()
+        };
+        assert_eq!(black(0..10), 10);
+        assert_eq!(black(10..40), 40);
+        // The stem of '1' is the middle column: rows 0..7 at column 2.
+        assert!((0..7).all(|y| c.get(2, y) == Some(Rgb::BLACK)));
+        assert_eq!(text_width("AB", 1), 11);
+        assert_eq!(text_width("", 3), 0);
     }
 }
