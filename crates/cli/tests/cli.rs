@@ -185,7 +185,8 @@ fn nav_experiment_small_world_resumes_and_replays() {
         assert!(!out.status.success(), "{args:?} accepted");
         String::from_utf8_lossy(&out.stderr).into_owned()
     };
-    assert!(bad(&["--srm", "fuzzy"]).contains("--srm 'fuzzy'"));
+    let err = bad(&["--srm", "fuzzy"]);
+    assert!(err.contains("'fuzzy'") && err.contains("--srm") && err.contains("paper, original"), "{err}");
     let cfg = dir.path().join("nav.toml");
     std::fs::write(&cfg, "[srm]\npower = 3.0\nwobble = 1\n").unwrap();
     let err = bad(&["--config", cfg.to_str().unwrap()]);

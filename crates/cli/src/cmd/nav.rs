@@ -70,8 +70,17 @@ pub struct ExperimentArgs {
     /// SOGM → SRM conversion for every method: `paper` (eqs. 3–7) or `original` (the onboard
     /// code: soft hysteresis and a low-risk term that also reacts to probabilities below τ_risk).
     /// Overrides the `[srm]` of --config.
-    #[arg(long)]
-    pub srm: Option<String>,
+    #[arg(long, value_enum)]
+    pub srm: Option<SrmVariant>,
+}
+
+/// The SOGM → SRM conversions `--srm` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SrmVariant {
+    /// The paper's eqs. 3–7.
+    Paper,
+    /// The onboard code: soft hysteresis and a low-risk term.
+    Original,
 }
 
 /// Arguments of `nav replay`.
@@ -142,11 +151,10 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
         }
         None => foresee_nav::NavConfig::default(),
     };
-    match a.srm.as_deref() {
+    match a.srm {
         None => {}
-        Some("paper") => nav.srm = foresee_risk::SrmConfig::paper(),
-        Some("original") => nav.srm = foresee_risk::SrmConfig::original(),
-        Some(other) => bail!("--srm '{other}': expected `paper` or `original`"),
+        Some(SrmVariant::Paper) => nav.srm = foresee_risk::SrmConfig::paper(),
+        Some(SrmVariant::Original) => nav.srm = foresee_risk::SrmConfig::original(),
     }
     nav.srm.validate().context("the [srm] configuration")?;
     let cfg = ExperimentConfig {

@@ -1,7 +1,8 @@
 //! ASCII decoding: one text line per row, whitespace-separated values.
 
 use super::column::each_variant;
-use super::{Column, ElementDef, ListColumn, PlyError, PropertyKind, ScalarType, Table};
+use super::slot::{Slot, fill_table, slots};
+use super::{Column, ElementDef, PlyError, PropertyKind, ScalarType, Table};
 use std::path::Path;
 
 /// Length in bytes of an element's `count` lines starting at `data[0]` (`data` runs to the
@@ -38,13 +39,6 @@ fn push_token(column: &mut Column, token: &str) -> bool {
     })
 }
 
-/// What to do with each property of a row.
-enum Slot {
-    Skip,
-    Scalar(Column),
-    List(ListColumn),
-}
-
 /// Decodes the properties flagged in `selected` from the element's lines `data` (exactly the
 /// element, as measured by [`element_len`]); `first_line` is the 1-based line number of the
 /// first row, for errors.
@@ -58,21 +52,7 @@ pub(crate) fn decode(
     // `element_len` has checked that there is one line per row, so `rows` is bounded by the
     // file size and the capacities below are too.
     let rows = usize::try_from(def.count).unwrap_or(usize::MAX);
-    let is_selected = |p: usize| selected.get(p).copied().unwrap_or(false);
-    let mut slots: Vec<Slot> = def
-        .properties
-        .iter()
-        .enumerate()
-        .map(|(p, prop)| match prop.kind {
-            _ if !is_selected(p) => Slot::Skip,
-            PropertyKind::Scalar(t) => Slot::Scalar(Column::with_capacity(t, rows)),
-            PropertyKind::List { count, item } => {
-                let mut offsets = Vec::with_capacity(rows.saturating_add(1));
-                offsets.push(0);
-                Slot::List(ListColumn { count_type: count, offsets, values: Column::with_capacity(item, 0) })
-            }
-        })
-        .collect();
+    let mut slots = slots(def, selected, rows);
     let value_error = |line: usize, token: &[u8], property: &str, expected: ScalarType| PlyError::AsciiValue {
         path: path.to_path_buf(),
         line,
@@ -134,13 +114,7 @@ pub(crate) fn decode(
         }
     }
     let mut table = Table::new(def.name.clone(), rows);
-    for (prop, slot) in def.properties.iter().zip(slots) {
-        match slot {
-            Slot::Skip => {}
-            Slot::Scalar(c) => table.columns.push((prop.name.clone(), c)),
-            Slot::List(l) => table.lists.push((prop.name.clone(), l)),
-        }
-    }
+    fill_table(&mut table, def, slots);
     Ok(table)
 }
 

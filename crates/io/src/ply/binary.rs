@@ -2,7 +2,8 @@
 //! for elements with list properties.
 
 use super::column::each_variant;
-use super::{Column, ElementDef, ListColumn, PlyError, PropertyKind, ScalarType, Table};
+use super::slot::{Slot, fill_table, slots};
+use super::{Column, ElementDef, PlyError, PropertyKind, ScalarType, Table};
 use std::path::Path;
 
 /// A scalar decodable from `N` bytes at a fixed offset of a row.
@@ -174,25 +175,7 @@ pub(crate) fn decode(
     }
     // Rows with lists: one pass, value by value. `walk` has already checked the layout, so
     // `rows` is at most `data.len()` (every row holds at least one length prefix).
-    enum Slot {
-        Skip,
-        Scalar(Column),
-        List(ListColumn),
-    }
-    let mut slots: Vec<Slot> = def
-        .properties
-        .iter()
-        .enumerate()
-        .map(|(p, prop)| match prop.kind {
-            _ if !is_selected(p) => Slot::Skip,
-            PropertyKind::Scalar(t) => Slot::Scalar(Column::with_capacity(t, rows)),
-            PropertyKind::List { count, item } => {
-                let mut offsets = Vec::with_capacity(rows.saturating_add(1));
-                offsets.push(0);
-                Slot::List(ListColumn { count_type: count, offsets, values: Column::with_capacity(item, 0) })
-            }
-        })
-        .collect();
+    let mut slots = slots(def, selected, rows);
     walk(data, def, big, path, |p, bytes| match slots.get_mut(p) {
         Some(Slot::Scalar(column)) => push_bytes(column, bytes, big),
         Some(Slot::List(list)) => {
@@ -204,12 +187,6 @@ pub(crate) fn decode(
         }
         Some(Slot::Skip) | None => {}
     })?;
-    for (prop, slot) in def.properties.iter().zip(slots) {
-        match slot {
-            Slot::Skip => {}
-            Slot::Scalar(c) => table.columns.push((prop.name.clone(), c)),
-            Slot::List(l) => table.lists.push((prop.name.clone(), l)),
-        }
-    }
+    fill_table(&mut table, def, slots);
     Ok(table)
 }

@@ -36,6 +36,7 @@ pub mod cloud;
 mod column;
 mod error;
 mod header;
+mod slot;
 mod table;
 mod types;
 mod view;
