@@ -328,49 +328,48 @@ pub fn run_experiment_with(
         progress(Progress { done: n, total, method, run, loaded: false });
         Ok(rec)
     };
+    // Workers pull jobs in order from a shared counter (runs differ a lot in length) and keep
+    // their results; after the first failure no new job starts.
     let next = AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<RunRecord, NavError>>>> =
-        jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    let work = || {
+    let work = || -> Vec<(usize, Result<RunRecord, NavError>)> {
+        use rayon::prelude::*;
         let workers = rayon::current_num_threads().min(jobs.len()).max(1);
-        rayon::scope(|s| {
-            for _ in 0..workers {
-                s.spawn(|_| {
-                    loop {
-                        let k = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(j) = jobs.get(k) else { break };
-                        let r = job(j);
-                        let failed = r.is_err();
-                        if let Ok(mut slot) = slots[k].lock() {
-                            *slot = Some(r);
-                        }
-                        if failed {
-                            // stop handing out work; the first error is reported below
-                            next.store(jobs.len(), Ordering::Relaxed);
-                        }
+        (0..workers)
+            .into_par_iter()
+            .flat_map_iter(|_| {
+                let mut done = Vec::new();
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(j) = jobs.get(k) else { break };
+                    let r = job(j);
+                    let failed = r.is_err();
+                    done.push((k, r));
+                    if failed {
+                        next.store(jobs.len(), Ordering::Relaxed);
                     }
-                })
-            }
-        })
+                }
+                done
+            })
+            .collect()
     };
-    if cfg.threads > 0 {
+    let mut finished = if cfg.threads > 0 {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(cfg.threads)
             .build()
             .map_err(|e| NavError::Config { field: "threads", reason: e.to_string() })?;
-        pool.install(work);
+        pool.install(work)
     } else {
-        work();
-    }
-    let mut runs = Vec::with_capacity(jobs.len());
+        work()
+    };
+    finished.sort_by_key(|(k, _)| *k);
     // jobs start in order, so every job before the first failure has finished: the first error
     // in job order is the one reported
-    for slot in slots {
-        let r = slot.into_inner().ok().flatten().ok_or_else(|| NavError::Config {
-            field: "runs",
-            reason: "a run did not finish (an earlier run failed)".into(),
-        })?;
+    let mut runs = Vec::with_capacity(jobs.len());
+    for (_, r) in finished {
         runs.push(r?);
+    }
+    if runs.len() < jobs.len() {
+        return Err(NavError::Config { field: "runs", reason: "a run did not finish (an earlier run failed)".into() });
     }
     // method-major, as in the tables
     let order = |r: &RunRecord| (cfg.methods.iter().position(|&m| m == r.method).unwrap_or(usize::MAX), r.run);
