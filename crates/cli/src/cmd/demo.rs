@@ -77,9 +77,12 @@ impl Plan {
     }
 }
 
-/// The full demo's training: epochs, steps per epoch, level-0 points per batch (about two
-/// frames; see `TrainConfig::batch_points`).
-const DEMO_TRAIN: (usize, usize, usize) = (4, 35, 16_000);
+/// The full demo's training: epochs, steps per epoch, level-0 points per batch (one frame a
+/// batch, see [`train_stage`]). 400 one-frame steps take about 6 min on 2 cores; the network
+/// starts to find people after about 200 steps (validation AP Total goes from under 0.2 % to
+/// 4–6 %, above the Static baseline), which 140 two-frame steps, the same time as before
+/// session 9, did not reach.
+const DEMO_TRAIN: (usize, usize, usize) = (8, 50, 20_000);
 
 fn slam_args(
     root: &std::path::Path,
@@ -401,6 +404,8 @@ fn train_stage(root: &Path, crowds: &[String], dir: &Path, plan: &Plan, quiet: b
         epochs,
         steps_per_epoch: steps,
         batch_points: points,
+        // one frame a step: twice the updates of two-frame batches in the same time
+        max_batch_frames: 1,
         checkpoint_every: 1,
         val_frames: 8,
         ..TrainConfig::default()
