@@ -577,8 +577,12 @@ pub fn run(a: DemoArgs) -> Result<()> {
             bar.set_position(done as u64);
         })?;
         bar.finish_and_clear();
-        let what = if s.recorded { "recorded" } else { "exists, skipped" };
-        println!("  {name} {kind:?}: {} frames, {} people ({what})", s.frames, s.actors);
+        if s.recorded {
+            println!("  {name} {kind:?}: {} frames, {} people (recorded)", s.frames, s.actors);
+        } else {
+            // a skipped session's crowd size is not read back: say only what is known
+            println!("  {name} {kind:?}: {} frames (exists, skipped)", s.frames);
+        }
         if kind == SessionKind::Crowd {
             crowd_names.push(name);
         }
