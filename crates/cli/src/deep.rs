@@ -114,14 +114,20 @@ impl Predictor for NetPredictor {
     }
 }
 
+/// The digest of a training folder's weights (`model.bpk`), 16 hex digits: what outputs
+/// computed from a checkpoint record, to notice when it changes.
+pub fn weights_digest(checkpoint: &Path) -> Result<String> {
+    let weights = checkpoint.join(format!("{}.bpk", foresee_net::train::files::MODEL));
+    let bytes = std::fs::read(&weights).with_context(|| format!("reading {}", weights.display()))?;
+    Ok(format!("{:016x}", foresee_nav::experiment::fnv64(&bytes)))
+}
+
 /// A factory of [`NetPredictor`]s for `run_experiment_with`, from a training folder, and an
 /// id of what it loaded (the checkpoint digest and the rate) for the experiment fingerprint.
 pub fn factory(checkpoint: &Path, every: usize) -> Result<(Box<PredictorFactory>, String)> {
     let model = crate::cmd::net::load_model(checkpoint, None)?;
     let data = foresee_net::predict::data_config_of(checkpoint)?;
-    let weights = checkpoint.join(format!("{}.bpk", foresee_net::train::files::MODEL));
-    let bytes = std::fs::read(&weights).with_context(|| format!("reading {}", weights.display()))?;
-    let id = format!("{}:{:016x}:every{every}", model.config.preset, foresee_nav::experiment::fnv64(&bytes));
+    let id = format!("{}:{}:every{every}", model.config.preset, weights_digest(checkpoint)?);
     let model = Arc::new(model);
     let f = move |ctx: &RunContext<'_>| -> Result<Box<dyn Predictor>, NavError> {
         let raster = Arc::new(StaticRaster::from_world(ctx.world, ctx.config.prediction.geometry.cell_m));

@@ -476,6 +476,17 @@ fn demo_quick_ends_with_the_report_resumes_and_feeds_export_and_deepsogm() {
     }
     assert!(tmp.path().join("train/model.bpk").exists());
     assert!(std::fs::read(tmp.path().join("sogm/prediction.gif")).unwrap().starts_with(b"GIF89a"));
+    // the SOGM outputs name the weights they come from; other weights redo them
+    assert!(!text.contains("redone"), "{text}");
+    let digest = tmp.path().join("sogm/checkpoint_digest.txt");
+    assert_eq!(std::fs::read_to_string(&digest).unwrap().len(), 16);
+    std::fs::write(&digest, "0000000000000000").unwrap();
+    let third = run();
+    assert!(third.status.success());
+    let text = String::from_utf8_lossy(&third.stdout).into_owned();
+    assert!(text.contains("summary.md comes from other weights") && text.contains("redone"), "{text}");
+    assert!(tmp.path().join("sogm/summary.md").exists() && tmp.path().join("sogm/prediction.gif").exists());
+    assert_ne!(std::fs::read_to_string(&digest).unwrap(), "0000000000000000");
 
     // the annotated validation session (the newest) as a PLY for 3D viewers, with the SOGM
     let mut runs: Vec<String> = std::fs::read_dir(tmp.path().join("data/runs"))

@@ -472,8 +472,20 @@ fn sogm_stage(dataset: &Dataset, val: &str, checkpoint: &Path, dir: &Path, plan:
     use foresee_net::eval::{eval_frames, evaluate};
     use foresee_net::predict::{PredictOptions, data_config_of, predict_session};
     let summary = dir.join("summary.md");
+    let gif = dir.join("prediction.gif");
     let model = super::net::load_model(checkpoint, None)?;
     let data = data_config_of(checkpoint)?;
+    // The outputs record the weights they come from: a retrained network redoes them.
+    let stamp_path = dir.join("checkpoint_digest.txt");
+    let digest = crate::deep::weights_digest(checkpoint)?;
+    if std::fs::read_to_string(&stamp_path).ok().as_deref() != Some(digest.as_str()) {
+        for stale in [&summary, &gif] {
+            if stale.exists() {
+                println!("  {} comes from other weights than {}: redone", stale.display(), checkpoint.display());
+                std::fs::remove_file(stale)?;
+            }
+        }
+    }
     if !summary.exists() {
         let sd = SessionData::open(dataset, val)?;
         sd.require_annotations()?;
@@ -494,7 +506,6 @@ fn sogm_stage(dataset: &Dataset, val: &str, checkpoint: &Path, dir: &Path, plan:
         foresee_io::atomic::write_bytes_atomic(&summary, md.as_bytes())?;
     }
     print!("{}", std::fs::read_to_string(&summary).unwrap_or_default());
-    let gif = dir.join("prediction.gif");
     if !gif.exists() {
         let sd = SessionData::open(dataset, val)?;
         let tmp = dir.join("predict");
@@ -512,6 +523,7 @@ fn sogm_stage(dataset: &Dataset, val: &str, checkpoint: &Path, dir: &Path, plan:
         }
         std::fs::remove_dir_all(&tmp)?;
     }
+    foresee_io::atomic::write_bytes_atomic(&stamp_path, digest.as_bytes())?;
     let curves = checkpoint.join(foresee_net::train::files::CURVES);
     if curves.exists() {
         std::fs::copy(&curves, dir.join("training_curves.png"))?;
