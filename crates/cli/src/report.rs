@@ -161,7 +161,11 @@ fn run_line(dir: &Path) -> Option<String> {
         parts.push(format!("mode **{m}**"));
     }
     if let Some(w) = v.get("wall_s").and_then(serde_json::Value::as_f64) {
-        parts.push(format!("wall time {w:.0} s"));
+        if v.get("resumed").and_then(serde_json::Value::as_bool) == Some(true) {
+            parts.push(format!("wall time {w:.0} s (resumed: the stages whose outputs existed were skipped)"));
+        } else {
+            parts.push(format!("wall time {w:.0} s"));
+        }
     }
     if let Some(c) = v.get("cores").and_then(serde_json::Value::as_u64) {
         parts.push(format!("{c} cores"));
@@ -674,6 +678,14 @@ mod tests {
             Some("Demo run: mode **full**, wall time 1800 s, 2 cores, stage times 1: 301 s · 2: 0 s.")
         );
         assert_eq!(run_line(&tmp.path().join("none")), None);
+        let resumed = r#"{"mode": "full", "wall_s": 461.2, "resumed": true, "cores": 2}"#;
+        std::fs::write(tmp.path().join("run.json"), resumed).unwrap();
+        assert_eq!(
+            run_line(tmp.path()).as_deref(),
+            Some(
+                "Demo run: mode **full**, wall time 461 s (resumed: the stages whose outputs existed were skipped), 2 cores."
+            )
+        );
     }
 
     #[test]

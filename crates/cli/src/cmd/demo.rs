@@ -570,6 +570,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let mut timer = StageTimer::default();
     let plan = Plan::new(a.quick);
     let root = a.out.join("data");
+    // a run that finds data of an earlier one skips stages: its wall time is not the demo's
+    let resumed = root.exists();
     let dataset = Dataset::create(&root)?;
     let world = builtin_world("atrium")?;
     let mut sessions: Vec<(SessionKind, u64, f64)> = vec![(SessionKind::Mapping, 1, plan.mapping_s)];
@@ -704,6 +706,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         &serde_json::json!({
             "mode": if a.quick { "quick" } else { "full" },
             "wall_s": wall_s,
+            "resumed": resumed,
             "cores": cores,
             "stages_s": timer.done.iter().map(|(k, s)| serde_json::json!({ "stage": k, "wall_s": s })).collect::<Vec<_>>(),
         }),
