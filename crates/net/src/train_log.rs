@@ -152,7 +152,7 @@ impl TrainLog {
         let aps = self.val.iter().flat_map(|v| [v.1, v.2]).filter(|v| v.is_finite());
         let ap_hi = (100.0 * aps.fold(0.0f64, f64::max) * 1.1).clamp(1.0, 100.0);
         let ap = Panel { top: 330, range: (0.0, ap_hi) };
-        loss.axes(&mut c, last, "LOSS (LOG SCALE): TOTAL", BLUE, "PROPAGATION", ORANGE, |t| {
+        loss.axes(&mut c, last, [("LOSS (LOG SCALE): TOTAL", BLUE), ("PROPAGATION", ORANGE)], |t| {
             let v = 10f64.powf(t);
             if v >= 100.0 {
                 format!("{v:.0}")
@@ -162,7 +162,7 @@ impl TrainLog {
                 format!("{v:.3}")
             }
         });
-        ap.axes(&mut c, last, "VALIDATION AP TOTAL (%)", GREEN, "ORIGINAL VARIANT", PURPLE, |t| {
+        ap.axes(&mut c, last, [("VALIDATION AP TOTAL (%)", GREEN), ("ORIGINAL VARIANT", PURPLE)], |t| {
             fmt_tick(t, tick_step(ap_hi))
         });
         let log10 = |v: f32| if v > 0.0 { f64::from(v).log10() } else { lo };
@@ -217,17 +217,9 @@ impl Panel {
     }
 
     /// Frame, grid, tick labels on both axes, and the title with the two series' legend.
-    #[allow(clippy::too_many_arguments)]
-    fn axes(
-        &self,
-        c: &mut Canvas,
-        last: u64,
-        title: &str,
-        color_a: Rgb,
-        name_b: &str,
-        color_b: Rgb,
-        label: impl Fn(f64) -> String,
-    ) {
+    /// `legend`: the title in the first series' colour, then the second series' name.
+    fn axes(&self, c: &mut Canvas, last: u64, legend: [(&str, Rgb); 2], label: impl Fn(f64) -> String) {
+        let [(title, color_a), (name_b, color_b)] = legend;
         let grid = Rgb([225, 225, 225]);
         let bottom = self.top + PANEL_H;
         let (lo, hi) = self.range;
