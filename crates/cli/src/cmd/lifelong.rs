@@ -57,6 +57,10 @@ pub struct LifelongArgs {
     /// Print the table as JSON on stdout (the Markdown table is written either way).
     #[arg(long)]
     pub json: bool,
+    /// Only these rows, comma-separated (e.g. `A1,A1234,A+H`; `A+H+S20` for a mixed row;
+    /// case and spaces ignored). Only the sources they need are prepared. Default: all.
+    #[arg(long, value_delimiter = ',')]
+    pub rows: Vec<String>,
 }
 
 /// One data source: a world, its crowd, and the sessions recorded in it.
@@ -169,6 +173,8 @@ fn prepare(src: &Source, root: &Path, quiet: bool) -> Result<Prepared> {
 /// One row of the table: which sessions of which sources, and their shares.
 #[derive(Clone, Debug, PartialEq)]
 struct Row {
+    /// Position in the full table (names the row's folder).
+    index: usize,
     name: String,
     /// Per source index: the number of its training sessions used (0: none).
     take: Vec<usize>,
@@ -181,21 +187,47 @@ fn rows(counts: &[usize]) -> Vec<Row> {
     let (a, h, s) = (counts[0], counts[1], counts[2]);
     let mut out: Vec<Row> = (1..=a)
         .map(|n| Row {
+            index: 0,
             name: format!("A{}", (1..=n).map(|i| i.to_string()).collect::<String>()),
             take: vec![n, 0, 0],
             shares: Vec::new(),
         })
         .collect();
-    out.push(Row { name: "A+H".into(), take: vec![a, h, 0], shares: Vec::new() });
+    out.push(Row { index: 0, name: "A+H".into(), take: vec![a, h, 0], shares: Vec::new() });
     for pct in [20u32, 50, 80] {
         let x = f64::from(pct) / 100.0;
         out.push(Row {
+            index: 0,
             name: format!("A+H+S {pct} %"),
             take: vec![a, h, s],
             shares: vec![(1.0 - x) / 2.0, (1.0 - x) / 2.0, x],
         });
     }
+    for (i, r) in out.iter_mut().enumerate() {
+        r.index = i;
+    }
     out
+}
+
+/// The rows named in `wanted` (all when empty), in table order; an unknown name is an error
+/// that lists the valid ones.
+fn select_rows(all: Vec<Row>, wanted: &[String]) -> Result<Vec<Row>> {
+    if wanted.is_empty() {
+        return Ok(all);
+    }
+    let key = |n: &str| slug(n).to_ascii_lowercase();
+    let keys: Vec<String> = all.iter().map(|r| key(&r.name)).collect();
+    let mut keep = vec![false; all.len()];
+    for w in wanted {
+        match keys.iter().position(|k| *k == key(w)) {
+            Some(i) => keep[i] = true,
+            None => {
+                let names: Vec<String> = all.iter().map(|r| r.name.replace(' ', "")).collect();
+                bail!("--rows: unknown row {w:?}; the rows are {}", names.join(", "));
+            }
+        }
+    }
+    Ok(all.into_iter().zip(keep).filter_map(|(r, k)| k.then_some(r)).collect())
 }
 
 /// AP (%) of the network on one world's validation session.
@@ -274,28 +306,41 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     };
     let every = a.eval_every.unwrap_or(if quick { 20 } else { 10 });
     let srcs = sources(quick);
+    let counts: Vec<usize> = srcs.iter().map(|s| s.crowd_s.len()).collect();
+    let table = select_rows(rows(&counts), &a.rows)?;
+    let needed: Vec<bool> = (0..srcs.len()).map(|k| table.iter().any(|r| r.take[k] > 0)).collect();
     println!("foresee experiment lifelong → {}", a.out.display());
-    println!("[1/3] data: {} sources (recorded, mapped and annotated; skipped when present)", srcs.len());
-    let mut prepared = Vec::new();
-    for s in &srcs {
-        println!("  {} = {}", s.key, s.label);
-        prepared.push(prepare(s, &a.out.join(s.world_dir()), a.quiet)?);
-    }
-    let counts: Vec<usize> = prepared.iter().map(|p| p.train.len()).collect();
+    println!(
+        "[1/3] data: {} sources (recorded, mapped and annotated; skipped when present)",
+        needed.iter().filter(|&&n| n).count()
+    );
+    let prepared: Vec<Option<Prepared>> = srcs
+        .iter()
+        .zip(&needed)
+        .map(|(s, &n)| {
+            if !n {
+                return Ok(None);
+            }
+            println!("  {} = {}", s.key, s.label);
+            prepare(s, &a.out.join(s.world_dir()), a.quiet).map(Some)
+        })
+        .collect::<Result<_>>()?;
     let mut val: Vec<(String, SessionData)> = Vec::new();
     for (s, p) in srcs.iter().zip(&prepared) {
-        if let Some(v) = &p.val {
+        if let Some((p, v)) = p.as_ref().and_then(|p| Some((p, p.val.as_ref()?))) {
             let sd = SessionData::open(&Dataset::open(&p.root)?, v)?;
             sd.require_annotations()?;
             val.push((s.label.to_string(), sd));
         }
     }
     let worlds: Vec<String> = val.iter().map(|(w, _)| w.clone()).collect();
-    let table = rows(&counts);
+    // One folder per training budget: a row trained with another budget is not reused.
+    let budget = format!("{}x{}", cfg.epochs, cfg.steps_per_epoch);
+    let runs = a.out.join("runs").join(&budget);
     println!("[2/3] training {} networks ({} × {} steps each)", table.len(), cfg.epochs, cfg.steps_per_epoch);
     let mut results: Vec<RowResult> = Vec::new();
-    for (i, row) in table.iter().enumerate() {
-        let dir = a.out.join("runs").join(format!("{:02}_{}", i, slug(&row.name)));
+    for row in &table {
+        let dir = runs.join(format!("{:02}_{}", row.index, slug(&row.name)));
         let result_path = dir.join("lifelong.json");
         if let Some(r) = std::fs::read_to_string(&result_path).ok().and_then(|t| serde_json::from_str(&t).ok()) {
             println!("  {}: exists, skipped", row.name);
@@ -307,6 +352,7 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         let mut shares = Vec::new();
         let mut val_names = Vec::new();
         for (k, p) in prepared.iter().enumerate() {
+            let Some(p) = p else { continue };
             let n = row.take[k].min(p.train.len());
             if n == 0 {
                 continue;
@@ -351,9 +397,12 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     }
     println!("[3/3] table");
     let md = markdown(&results, &worlds, &cfg);
-    foresee_io::atomic::write_bytes_atomic(&a.out.join("table.md"), md.as_bytes())?;
     let json = serde_json::json!({ "epochs": cfg.epochs, "steps_per_epoch": cfg.steps_per_epoch, "rows": results });
-    write_json(&a.out.join("table.json"), &json)?;
+    // The latest table, and a copy named by its budget that later runs of other budgets keep.
+    for name in ["table".to_string(), format!("table_{budget}")] {
+        foresee_io::atomic::write_bytes_atomic(&a.out.join(format!("{name}.md")), md.as_bytes())?;
+        write_json(&a.out.join(format!("{name}.json")), &json)?;
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&json)?);
     } else {
@@ -401,6 +450,19 @@ mod tests {
         }
         let slugs: std::collections::HashSet<String> = r.iter().map(|r| slug(&r.name)).collect();
         assert_eq!(slugs.len(), r.len(), "row folders must differ");
+    }
+
+    #[test]
+    fn rows_are_selected_by_name_in_table_order() {
+        let all = rows(&[4, 2, 2]);
+        let want: Vec<String> = ["a+h", "A1", "A+H+S 50%", "A+H+S80"].iter().map(|s| s.to_string()).collect();
+        let sel = select_rows(all.clone(), &want).unwrap();
+        let names: Vec<&str> = sel.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(names, ["A1", "A+H", "A+H+S 50 %", "A+H+S 80 %"]);
+        assert_eq!(sel.iter().map(|r| r.index).collect::<Vec<_>>(), [0, 4, 6, 7]);
+        assert_eq!(select_rows(all.clone(), &[]).unwrap(), all);
+        let e = select_rows(all, &["A5".into()]).unwrap_err().to_string();
+        assert!(e.contains("\"A5\"") && e.contains("A1234") && e.contains("A+H+S20%"), "{e}");
     }
 
     #[test]

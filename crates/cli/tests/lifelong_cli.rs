@@ -1,0 +1,63 @@
+//! `foresee experiment lifelong --quick` end to end on two rows of one world: the data is
+//! recorded, mapped and annotated, each row trains and is evaluated, the table is written
+//! under the budget's name, a rerun reuses the rows, and another budget trains afresh.
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn lifelong(out: &Path, rows: &str, extra: &[&str]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_foresee"));
+    c.args(["experiment", "lifelong", "--quick", "--quiet", "--rows", rows, "--out"]).arg(out).args(extra);
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+#[test]
+fn lifelong_quick_two_rows_resume_and_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ll");
+    let o = lifelong(&out, "A1,a12", &[]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    // Only the Atrium source is needed by A1 and A12.
+    assert!(out.join("data_A").is_dir() && !out.join("data_H").exists() && !out.join("data_S").exists(), "{text}");
+    let md = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert_eq!(md, std::fs::read_to_string(out.join("table_1x2.md")).unwrap());
+    let row = |md: &str, name: &str| -> Vec<f64> {
+        let line = md.lines().find(|l| l.starts_with(&format!("| {name} |"))).unwrap_or_else(|| panic!("{name}: {md}"));
+        line.split('|').skip(3).filter_map(|c| c.trim().parse().ok()).collect()
+    };
+    for name in ["A1", "A12", "*LinSOGM*", "*GtSOGM*"] {
+        let v = row(&md, name);
+        assert_eq!(v.len(), 4, "{name}: one world, four numbers: {md}");
+        assert!(v.iter().all(|x| (0.0..=100.0).contains(x)), "{name}: {v:?}");
+    }
+    assert!(row(&md, "*GtSOGM*")[3] > 20.0, "the ground truth is the ceiling: {md}");
+    assert!(!md.contains("| A123 |") && !md.contains("A+H"), "{md}");
+    assert!(out.join("runs/1x2/00_A1/lifelong.json").is_file() && out.join("runs/1x2/01_A12/model.bpk").is_file());
+
+    // A rerun reuses both rows and writes the same table.
+    let o = lifelong(&out, "A1,a12", &[]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("  A1: exists, skipped") && text.contains("  A12: exists, skipped"), "{text}");
+    assert_eq!(std::fs::read_to_string(out.join("table.md")).unwrap(), md);
+
+    // Another budget trains into its own folder and keeps the first table.
+    let o = lifelong(&out, "A1", &["--steps-per-epoch", "3"]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("  A1 (1 sessions)") && !text.contains("A1: exists"), "{text}");
+    assert!(out.join("runs/1x3/00_A1/lifelong.json").is_file());
+    assert_eq!(std::fs::read_to_string(out.join("table_1x2.md")).unwrap(), md);
+    assert!(std::fs::read_to_string(out.join("table.md")).unwrap().contains("1 × 3 steps"));
+
+    // An unknown row is a clear error.
+    let o = Command::new(env!("CARGO_BIN_EXE_foresee"))
+        .args(["experiment", "lifelong", "--quick", "--rows", "A9", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("A9") && err.contains("A+H+S20%"), "{err}");
+}
