@@ -56,15 +56,8 @@ pub struct MapBuildArgs {
     /// Ray-trace one frame out of N (default from the config: 1).
     #[arg(long)]
     pub ray_every: Option<usize>,
-    /// Seed of the ICP sampling.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// No progress bars.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Print a JSON summary.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub run: super::RunFlags,
 }
 
 /// Arguments of `annotate`.
@@ -87,15 +80,8 @@ pub struct AnnotateArgs {
     /// A TOML file with `AnnotateConfig` fields, over the defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Seed of the ICP sampling.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// No progress bars.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Print a JSON summary (no progress bars).
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub run: super::RunFlags,
 }
 
 /// One bar per (session, stage), created on first use.
@@ -151,14 +137,14 @@ pub fn map(c: MapCommand) -> Result<()> {
         use_gt_poses: a.use_gt_poses,
         poses: a.poses.clone(),
         force: a.force,
-        seed: a.seed,
+        seed: a.run.seed,
     };
-    let bars = Bars::new(a.quiet || a.json);
+    let bars = Bars::new(a.run.hide_bars());
     let t0 = Instant::now();
     let r = build_map(&dataset, &cfg, &opts, &|e| bars.event(e));
     bars.clear();
     let r = r.context("map build")?;
-    if a.json {
+    if a.run.json {
         let mut v = serde_json::to_value(&r)?;
         v["wall_s"] = json!(t0.elapsed().as_secs_f64());
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -199,8 +185,8 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
     if sessions.is_empty() {
         bail!("no session to annotate in {} (the map's own sessions are left out; give --sessions)", a.root.display());
     }
-    let opts = AnnotateOptions { force: a.force, seed: a.seed };
-    let bars = Bars::new(a.quiet || a.json);
+    let opts = AnnotateOptions { force: a.force, seed: a.run.seed };
+    let bars = Bars::new(a.run.hide_bars());
     let t0 = Instant::now();
     let reports = annotate_sessions(&dataset, &sessions, &map, &cfg, &opts, &|e| bars.event(e));
     bars.clear();
@@ -215,7 +201,7 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
         Vec::new()
     };
     let failed = reports.iter().filter(|r| matches!(r.outcome, SessionOutcome::Failed(_))).count();
-    if a.json {
+    if a.run.json {
         let ev: Vec<_> = evals
             .iter()
             .map(|(s, e)| match e {

@@ -107,15 +107,8 @@ pub struct SlamArgs {
     /// Process only the first N frames.
     #[arg(long)]
     pub max_frames: Option<usize>,
-    /// Seed of the ICP sampling and RANSAC.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Print a JSON summary on stdout (no progress bar).
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub run: super::RunFlags,
 }
 
 /// Arguments of `register`.
@@ -296,8 +289,8 @@ pub fn slam(a: SlamArgs) -> Result<()> {
     let out_dir = a.out.clone().unwrap_or_else(|| {
         Dataset::open(&a.root).map_or_else(|_| a.root.join("slam_offline").join(&a.session), |d| d.map_dir(&a.session))
     });
-    let quiet = a.quiet || a.json;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+    let quiet = a.run.hide_bars();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.run.seed);
     let odometry = if a.no_odometry { None } else { inputs.odometry.as_ref() };
     let sensor_from_base = inputs.base_from_sensor.inverse();
     let to_sensor = |t: &Trajectory| -> Result<Trajectory> {
@@ -423,7 +416,7 @@ pub fn slam(a: SlamArgs) -> Result<()> {
     let n = inputs.frames.len();
     let fps = n as f64 / tally.process_s.max(1e-9);
     let fps_wall = n as f64 / wall_s.max(1e-9);
-    if a.json {
+    if a.run.json {
         let per = |s: f64| s / n as f64 * 1e3;
         let st = &tally.stages;
         let v = json!({
