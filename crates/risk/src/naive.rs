@@ -53,17 +53,7 @@ pub fn compute_srm_naive(sogm: &Sogm, cfg: &SrmConfig) -> RiskMap {
             data[(1 + t) * n + i] = v;
         }
     }
-    data.iter_mut().for_each(|v| *v = v.clamp(0.0, 1.0));
-    RiskMap {
-        stamp: sogm.stamp,
-        h: sogm.h,
-        w: sogm.w,
-        cell_m: sogm.cell_m,
-        origin_xy: sogm.origin_xy,
-        dt_s: sogm.dt_s,
-        dyn_t0_s: sogm.t0_s,
-        data,
-    }
+    RiskMap::on_grid_of(sogm, data)
 }
 
 /// Eq. 4 as a direct dense convolution: `out_i = Σ_j C(i, j)^p x_j`, j over the square window

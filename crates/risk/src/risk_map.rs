@@ -54,6 +54,23 @@ pub enum TimeLookup {
 }
 
 impl RiskMap {
+    /// The risk map on `sogm`'s grid and times with these values (clamped to [0, 1]).
+    pub fn on_grid_of(sogm: &crate::Sogm, mut data: Vec<f32>) -> RiskMap {
+        for v in &mut data {
+            *v = v.clamp(0.0, 1.0);
+        }
+        RiskMap {
+            stamp: sogm.stamp,
+            h: sogm.h,
+            w: sogm.w,
+            cell_m: sogm.cell_m,
+            origin_xy: sogm.origin_xy,
+            dt_s: sogm.dt_s,
+            dyn_t0_s: sogm.t0_s,
+            data,
+        }
+    }
+
     /// Number of dynamic layers.
     pub fn dynamic_layers(&self) -> usize {
         (self.data.len() / (self.h * self.w)).saturating_sub(1)

@@ -53,19 +53,7 @@ impl SrmComputer {
         let (static_out, dynamic_out) = data.split_at_mut(n);
         self.static_risk(sogm, &kernels.spatial_static, static_out);
         self.dynamic_risk(sogm, &kernels, dynamic_out);
-        for v in &mut data {
-            *v = v.clamp(0.0, 1.0);
-        }
-        Ok(RiskMap {
-            stamp: sogm.stamp,
-            h: sogm.h,
-            w: sogm.w,
-            cell_m: sogm.cell_m,
-            origin_xy: sogm.origin_xy,
-            dt_s: sogm.dt_s,
-            dyn_t0_s: sogm.t0_s,
-            data,
-        })
+        Ok(RiskMap::on_grid_of(sogm, data))
     }
 
     /// Static risk into `out` (one layer), from layer 0 of the permanent and movable channels.
