@@ -70,6 +70,14 @@ pub enum NetError {
         /// Extra detail (e.g. "same name, different config").
         detail: String,
     },
+    /// A compute device this build or this machine cannot provide.
+    #[error("device `{device}` is not available: {reason}")]
+    DeviceUnavailable {
+        /// The device asked for (`cuda:0` …).
+        device: String,
+        /// Why, and what to do.
+        reason: String,
+    },
     /// Reading or writing a checkpoint file failed.
     #[error("checkpoint I/O on {path}: {source}")]
     Io {

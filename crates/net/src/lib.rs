@@ -23,6 +23,7 @@ pub mod batcher;
 pub mod checkpoint;
 pub mod config;
 pub mod data;
+pub mod device;
 pub mod error;
 pub mod eval;
 pub mod fast;
@@ -50,6 +51,7 @@ pub mod unet;
 
 pub use checkpoint::{load_checkpoint, save_checkpoint};
 pub use config::{BackboneConfig, GridConfig, NetConfig, PRESETS, PropagationConfig, UnetConfig};
+pub use device::ComputeDevice;
 pub use error::{NetError, Result};
 pub use grid2d::Grid2d;
 

@@ -41,6 +41,8 @@ pub struct TrainOptions<'a> {
     pub resume: bool,
     /// Set (e.g. by a Ctrl-C handler) to save a checkpoint and stop after the current step.
     pub stop: &'a AtomicBool,
+    /// Where the network trains (the CPU by default; a CUDA GPU with the `cuda` feature).
+    pub device: crate::ComputeDevice,
 }
 
 /// What the loop reports as it goes.
@@ -162,7 +164,7 @@ pub fn train(
     cfg.validate()?;
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(io_err(out))?;
-    let device = Device::flex().autodiff();
+    let device = opts.device.burn()?.autodiff();
     let mut model = cfg.net.init(&device)?;
     let mut optim = cfg.optim.init();
     let mut saved = None;

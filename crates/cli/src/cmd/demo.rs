@@ -444,6 +444,7 @@ pub(super) fn train_run(
         out: dir.to_path_buf(),
         resume: state.is_some(),
         stop: &stop,
+        device: foresee_net::ComputeDevice::Cpu,
     };
     let bar = progress::bar(quiet, (epochs * steps) as u64, &format!("  {label}"), "steps");
     let t0 = Instant::now();

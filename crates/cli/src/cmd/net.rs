@@ -97,6 +97,10 @@ pub struct TrainArgs {
     /// Print the resolved config and exit.
     #[arg(long)]
     pub print_config: bool,
+    /// Where to train: `cpu` (burn's flex backend) or `cuda`/`cuda:N` (a build with
+    /// `--features foresee-net/cuda`; the `paper` preset is meant for a GPU).
+    #[arg(long, default_value = "cpu")]
+    pub device: foresee_net::ComputeDevice,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -271,6 +275,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
         out: a.out.clone(),
         resume: a.resume,
         stop: &stop,
+        device: a.device,
     };
     let mut frames_done = 0usize;
     let started = std::time::Instant::now();
