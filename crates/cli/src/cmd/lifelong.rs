@@ -173,8 +173,6 @@ fn prepare(src: &Source, root: &Path, quiet: bool) -> Result<Prepared> {
 /// One row of the table: which sessions of which sources, and their shares.
 #[derive(Clone, Debug, PartialEq)]
 struct Row {
-    /// Position in the full table (names the row's folder).
-    index: usize,
     name: String,
     /// Per source index: the number of its training sessions used (0: none).
     take: Vec<usize>,
@@ -187,37 +185,30 @@ fn rows(counts: &[usize]) -> Vec<Row> {
     let (a, h, s) = (counts[0], counts[1], counts[2]);
     let mut out: Vec<Row> = (1..=a)
         .map(|n| Row {
-            index: 0,
             name: format!("A{}", (1..=n).map(|i| i.to_string()).collect::<String>()),
             take: vec![n, 0, 0],
             shares: Vec::new(),
         })
         .collect();
-    out.push(Row { index: 0, name: "A+H".into(), take: vec![a, h, 0], shares: Vec::new() });
+    out.push(Row { name: "A+H".into(), take: vec![a, h, 0], shares: Vec::new() });
     for pct in [20u32, 50, 80] {
         let x = f64::from(pct) / 100.0;
         out.push(Row {
-            index: 0,
             name: format!("A+H+S {pct} %"),
             take: vec![a, h, s],
             shares: vec![(1.0 - x) / 2.0, (1.0 - x) / 2.0, x],
         });
     }
-    for (i, r) in out.iter_mut().enumerate() {
-        r.index = i;
-    }
     out
 }
 
-/// The rows named in `wanted` (all when empty), in table order; an unknown name is an error
-/// that lists the valid ones.
-fn select_rows(all: Vec<Row>, wanted: &[String]) -> Result<Vec<Row>> {
-    if wanted.is_empty() {
-        return Ok(all);
-    }
+/// The rows named in `wanted` (all when empty), in table order, each with its position in
+/// the full table (which names its folder); an unknown name is an error that lists the valid
+/// ones.
+fn select_rows(all: Vec<Row>, wanted: &[String]) -> Result<Vec<(usize, Row)>> {
     let key = |n: &str| slug(n).to_ascii_lowercase();
     let keys: Vec<String> = all.iter().map(|r| key(&r.name)).collect();
-    let mut keep = vec![false; all.len()];
+    let mut keep = vec![wanted.is_empty(); all.len()];
     for w in wanted {
         match keys.iter().position(|k| *k == key(w)) {
             Some(i) => keep[i] = true,
@@ -227,7 +218,7 @@ fn select_rows(all: Vec<Row>, wanted: &[String]) -> Result<Vec<Row>> {
             }
         }
     }
-    Ok(all.into_iter().zip(keep).filter_map(|(r, k)| k.then_some(r)).collect())
+    Ok(all.into_iter().enumerate().zip(keep).filter_map(|(r, k)| k.then_some(r)).collect())
 }
 
 /// AP (%) of the network on one world's validation session.
@@ -308,7 +299,7 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     let srcs = sources(quick);
     let counts: Vec<usize> = srcs.iter().map(|s| s.crowd_s.len()).collect();
     let table = select_rows(rows(&counts), &a.rows)?;
-    let needed: Vec<bool> = (0..srcs.len()).map(|k| table.iter().any(|r| r.take[k] > 0)).collect();
+    let needed: Vec<bool> = (0..srcs.len()).map(|k| table.iter().any(|(_, r)| r.take[k] > 0)).collect();
     println!("foresee experiment lifelong → {}", a.out.display());
     println!(
         "[1/3] data: {} sources (recorded, mapped and annotated; skipped when present)",
@@ -339,8 +330,8 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     let runs = a.out.join("runs").join(&budget);
     println!("[2/3] training {} networks ({} × {} steps each)", table.len(), cfg.epochs, cfg.steps_per_epoch);
     let mut results: Vec<RowResult> = Vec::new();
-    for row in &table {
-        let dir = runs.join(format!("{:02}_{}", row.index, slug(&row.name)));
+    for (index, row) in &table {
+        let dir = runs.join(format!("{index:02}_{}", slug(&row.name)));
         let result_path = dir.join("lifelong.json");
         if let Some(r) = std::fs::read_to_string(&result_path).ok().and_then(|t| serde_json::from_str(&t).ok()) {
             println!("  {}: exists, skipped", row.name);
@@ -457,10 +448,10 @@ mod tests {
         let all = rows(&[4, 2, 2]);
         let want: Vec<String> = ["a+h", "A1", "A+H+S 50%", "A+H+S80"].iter().map(|s| s.to_string()).collect();
         let sel = select_rows(all.clone(), &want).unwrap();
-        let names: Vec<&str> = sel.iter().map(|r| r.name.as_str()).collect();
+        let names: Vec<&str> = sel.iter().map(|(_, r)| r.name.as_str()).collect();
         assert_eq!(names, ["A1", "A+H", "A+H+S 50 %", "A+H+S 80 %"]);
-        assert_eq!(sel.iter().map(|r| r.index).collect::<Vec<_>>(), [0, 4, 6, 7]);
-        assert_eq!(select_rows(all.clone(), &[]).unwrap(), all);
+        assert_eq!(sel.iter().map(|(i, _)| *i).collect::<Vec<_>>(), [0, 4, 6, 7]);
+        assert_eq!(select_rows(all.clone(), &[]).unwrap(), all.iter().cloned().enumerate().collect::<Vec<_>>());
         let e = select_rows(all, &["A5".into()]).unwrap_err().to_string();
         assert!(e.contains("\"A5\"") && e.contains("A1234") && e.contains("A+H+S20%"), "{e}");
     }
