@@ -162,9 +162,10 @@ pub fn train(
     on_event: &mut dyn FnMut(TrainEvent),
 ) -> DataResult<TrainOutcome> {
     cfg.validate()?;
+    // an unavailable device is refused before anything is written
+    let device = opts.device.burn()?.autodiff();
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(io_err(out))?;
-    let device = opts.device.burn()?.autodiff();
     let mut model = cfg.net.init(&device)?;
     let mut optim = cfg.optim.init();
     let mut saved = None;
