@@ -47,14 +47,32 @@ pub struct SogmOutput {
 impl NetConfig {
     /// Validates the config and builds the network on `device` (deterministic: the seed drives
     /// kernel points and KPConv weights on the host, and seeds `device` for the other weights).
+    ///
+    /// burn's device RNG is shared by the whole process and its parameters are initialized
+    /// lazily, on first use. So the seeding and every draw happen here, under one process-wide
+    /// lock, and models built at the same time on other threads get the same weights as alone.
     pub fn init(&self, device: &Device) -> Result<SogmNet> {
+        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
         self.validate()?;
+        let _guard = INIT.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         device.seed(self.seed);
+        let net = self.build(device);
+        struct Materialize;
+        impl burn::module::ModuleVisitor for Materialize {
+            fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
+                let _ = param.val();
+            }
+        }
+        burn::module::Module::visit(&net, &mut Materialize);
+        Ok(net)
+    }
+
+    fn build(&self, device: &Device) -> SogmNet {
         let f = self.backbone.first_features_dim;
         let c0 = self.unet.channels[0];
         let classes = self.propagation.num_classes;
         let p = &self.propagation;
-        Ok(SogmNet {
+        SogmNet {
             backbone: Backbone::new(self, device),
             unet: Unet::new(f, self, device),
             init_head: head(c0, classes, device),
@@ -62,7 +80,7 @@ impl NetConfig {
             propagation: (0..p.steps).map(|_| PropagationBlock::new(c0, p.resnets_per_step, self, device)).collect(),
             future_heads: (0..p.steps).map(|_| head(c0, classes, device)).collect(),
             config: self.clone(),
-        })
+        }
     }
 }
 
