@@ -1,6 +1,7 @@
 //! `foresee experiment lifelong --quick` end to end on two rows of one world: the data is
 //! recorded, mapped and annotated, each row trains and is evaluated, the table is written
-//! under the budget's name, a rerun reuses the rows, and another budget trains afresh.
+//! under the budget's name, a rerun reuses the rows, another evaluation stride re-evaluates without retraining, and
+//! another budget trains afresh.
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
@@ -50,6 +51,14 @@ fn lifelong_quick_two_rows_resume_and_budget() {
     assert!(out.join("runs/1x3/00_A1/lifelong.json").is_file());
     assert_eq!(std::fs::read_to_string(out.join("table_1x2.md")).unwrap(), md);
     assert!(std::fs::read_to_string(out.join("table.md")).unwrap().contains("1 × 3 steps"));
+
+    // Another evaluation stride re-evaluates the trained row without training it again.
+    let o = lifelong(&out, "A1", &["--eval-every", "7"]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("  A1: evaluated every 20 frames before, re-evaluating"), "{text}");
+    assert!(text.contains("00_A1 exists (1 epochs), skipped"), "{text}");
+    let json = std::fs::read_to_string(out.join("runs/1x2/00_A1/lifelong.json")).unwrap();
+    assert!(json.contains("\"eval_every\": 7"), "{json}");
 
     // An unknown row is a clear error.
     let o = Command::new(env!("CARGO_BIN_EXE_foresee"))

@@ -94,11 +94,14 @@ fn train_resume_eval_predict() {
     fails(&["train", r, "--config", bad.to_str().unwrap(), "--out", a], &["unknown field", "batchpoints"]);
     let gpu = dir.path().join("gpu");
     // a GPU in a build without the `cuda` feature (the default build): a clear error up front
-    fails(
-        &["train", r, "--preset", "tiny", "--config", c, "--out", gpu.to_str().unwrap(), "--device", "cuda:1"],
-        &["cuda:1", "foresee-net/cuda"],
-    );
-    assert!(!gpu.exists(), "a refused device writes nothing");
+    // (the binary and this test share one foresee-net, so they agree on the feature)
+    if !foresee_net::ComputeDevice::CUDA_BUILT {
+        fails(
+            &["train", r, "--preset", "tiny", "--config", c, "--out", gpu.to_str().unwrap(), "--device", "cuda:1"],
+            &["cuda:1", "foresee-net/cuda"],
+        );
+        assert!(!gpu.exists(), "a refused device writes nothing");
+    }
     let o = run(&["train", r, "--out", a, "--device", "tpu"]);
     assert_eq!(o.status.code(), Some(2), "a bad --device is a usage error");
     assert!(String::from_utf8_lossy(&o.stderr).contains("cuda:N"));

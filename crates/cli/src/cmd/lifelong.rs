@@ -240,6 +240,14 @@ struct RowResult {
     /// The same for the baselines of the first row (LinSOGM, GtSOGM), for reference.
     #[serde(default)]
     baselines: Vec<(String, Vec<(String, Scores)>)>,
+    /// The `--eval-every` the scores were computed with (results written before it was stored
+    /// were all made with the default, 10).
+    #[serde(default = "legacy_eval_every")]
+    eval_every: usize,
+}
+
+fn legacy_eval_every() -> usize {
+    10
 }
 
 fn scores(report: &SogmReport, method: &str) -> Option<Scores> {
@@ -333,10 +341,17 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     for (index, row) in &table {
         let dir = runs.join(format!("{index:02}_{}", slug(&row.name)));
         let result_path = dir.join("lifelong.json");
-        if let Some(r) = std::fs::read_to_string(&result_path).ok().and_then(|t| serde_json::from_str(&t).ok()) {
-            println!("  {}: exists, skipped", row.name);
-            results.push(r);
-            continue;
+        let done: Option<RowResult> =
+            std::fs::read_to_string(&result_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+        match done {
+            Some(r) if r.eval_every == every => {
+                println!("  {}: exists, skipped", row.name);
+                results.push(r);
+                continue;
+            }
+            // the finished training is reused (train_run skips it); only the evaluation reruns
+            Some(r) => println!("  {}: evaluated every {} frames before, re-evaluating", row.name, r.eval_every),
+            None => {}
         }
         let mut roots = Vec::new();
         let mut sessions = Vec::new();
@@ -382,7 +397,13 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
                 }
             }
         }
-        let r = RowResult { name: row.name.clone(), sessions: sessions.len(), worlds: worlds_scores, baselines };
+        let r = RowResult {
+            name: row.name.clone(),
+            sessions: sessions.len(),
+            worlds: worlds_scores,
+            baselines,
+            eval_every: every,
+        };
         write_json(&result_path, &serde_json::to_value(&r)?)?;
         results.push(r);
     }
@@ -464,6 +485,7 @@ mod tests {
             sessions: 1,
             worlds: vec![("Atrium".into(), s)],
             baselines: vec![("LinSOGM".into(), vec![("Hall".into(), s)])],
+            eval_every: 10,
         };
         let md = markdown(&[r], &["Atrium".into(), "Hall".into()], &TrainConfig::default());
         assert!(md.contains("| A1 | 1 | 10.0 | 5.0 | 2.5 | 7.3 | - | - | - | - |"), "{md}");
