@@ -429,7 +429,8 @@ pub fn run_navigation(
         };
         let sogm = predictor.predict(&input);
         nav.outcome.timings.prediction_s += clock.elapsed().as_secs_f64();
-        if let Some(sogm) = sogm {
+        if let Some(mut sogm) = sogm {
+            setup.method.truncate(&mut sogm);
             let clock = Instant::now();
             let map = srm.compute(&sogm).map_err(|source| NavError::Risk { frame: k, source })?;
             nav.delay.push(t0, map);

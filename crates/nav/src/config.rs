@@ -3,7 +3,7 @@
 
 use foresee_lidar::LidarConfig;
 use foresee_plan::{PlannerConfig, TebConfig};
-use foresee_risk::SrmConfig;
+use foresee_risk::{Sogm, SogmClass, SrmConfig};
 use foresee_sim::SimConfig;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -207,6 +207,10 @@ pub enum Ablation {
     P1,
     /// No diffusion in time ("SOGM_no_t").
     NoTimeDiffusion,
+    /// A diagnostic, not in the paper: the dynamic channel is kept only up to this horizon,
+    /// in tenths of a second, and zeroed after it (`GtSOGM_h10`: the true future, 1 s of it).
+    /// It shows how much of a method's result comes from how far ahead it sees.
+    Horizon(u8),
 }
 
 /// A navigation method: a prediction source and an SRM ablation. Written as the paper's
@@ -241,8 +245,21 @@ impl Method {
             Ablation::None => {}
             Ablation::P1 => c.power = 1.0,
             Ablation::NoTimeDiffusion => c.time_diffusion = false,
+            Ablation::Horizon(_) => {}
         }
         c
+    }
+
+    /// Applies the method's horizon (if any) to a SOGM: the dynamic channel of every layer
+    /// later than the horizon is set to 0; the static channels are kept.
+    pub fn truncate(&self, sogm: &mut Sogm) {
+        let Ablation::Horizon(tenths) = self.ablation else { return };
+        let horizon_s = f64::from(tenths) / 10.0;
+        for t in 0..sogm.t_steps {
+            if sogm.t0_s + t as f64 * sogm.dt_s > horizon_s + 1e-6 {
+                sogm.layer_mut(t, SogmClass::Dynamic).fill(0.0);
+            }
+        }
     }
 
     /// The planner configuration of this method: NoPreds uses `no_preds` (the regular TEB
@@ -260,9 +277,10 @@ impl Method {
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let suffix = match self.ablation {
-            Ablation::None => "",
-            Ablation::P1 => "_p1",
-            Ablation::NoTimeDiffusion => "_no_t",
+            Ablation::None => String::new(),
+            Ablation::P1 => "_p1".into(),
+            Ablation::NoTimeDiffusion => "_no_t".into(),
+            Ablation::Horizon(tenths) => format!("_h{tenths}"),
         };
         write!(f, "{}{suffix}", self.source.name())
     }
@@ -275,6 +293,12 @@ impl FromStr for Method {
             (b, Ablation::P1)
         } else if let Some(b) = s.strip_suffix("_no_t") {
             (b, Ablation::NoTimeDiffusion)
+        } else if let Some((b, h)) =
+            s.rsplit_once("_h").filter(|(_, h)| !h.is_empty() && h.bytes().all(|c| c.is_ascii_digit()))
+        {
+            let tenths =
+                h.parse::<u8>().map_err(|_| format!("'{s}': the horizon _hN is in tenths of a second, N ≤ 255"))?;
+            (b, Ablation::Horizon(tenths))
         } else {
             (s, Ablation::None)
         };
@@ -282,7 +306,7 @@ impl FromStr for Method {
             .into_iter()
             .find(|m| m.name().eq_ignore_ascii_case(base))
             .ok_or_else(|| {
-                format!("unknown method '{s}': expected NoPreds, IgnoreDyn, LinSOGM, GtSOGM or DeepSOGM, optionally with _p1 or _no_t")
+                format!("unknown method '{s}': expected NoPreds, IgnoreDyn, LinSOGM, GtSOGM or DeepSOGM, optionally with _p1, _no_t or _hN (horizon N/10 s)")
             })?;
         if source == Source::NoPreds && ablation != Ablation::None {
             return Err(format!("'{s}': NoPreds has no SRM to ablate"));
@@ -310,16 +334,43 @@ mod tests {
 
     #[test]
     fn method_names_round_trip() {
-        for s in ["NoPreds", "IgnoreDyn", "LinSOGM", "GtSOGM", "DeepSOGM", "GtSOGM_p1", "DeepSOGM_no_t"] {
+        for s in ["NoPreds", "IgnoreDyn", "LinSOGM", "GtSOGM", "DeepSOGM", "GtSOGM_p1", "DeepSOGM_no_t", "LinSOGM_h15"]
+        {
             let m: Method = s.parse().unwrap();
             assert_eq!(m.to_string(), s);
             let j = serde_json::to_string(&m).unwrap();
             assert_eq!(serde_json::from_str::<Method>(&j).unwrap(), m);
         }
         assert!("NoPreds_p1".parse::<Method>().is_err());
+        assert!("NoPreds_h10".parse::<Method>().is_err());
+        assert!("GtSOGM_h999".parse::<Method>().unwrap_err().contains("tenths"));
+        let m: Method = "gtsogm_h10".parse().unwrap();
+        assert_eq!(
+            (m.source, m.ablation, m.to_string().as_str()),
+            (Source::GtSogm, Ablation::Horizon(10), "GtSOGM_h10")
+        );
+        assert_eq!(m.srm_config(&SrmConfig::paper()), SrmConfig::paper());
         assert!("Foo".parse::<Method>().is_err());
         let m: Method = "gtsogm_p1".parse().unwrap();
         assert_eq!(m.srm_config(&SrmConfig::paper()).power, 1.0);
+    }
+
+    #[test]
+    fn horizon_zeroes_only_later_dynamic_layers() {
+        // network layout: layer t is at (t + 1)·0.1 s
+        let mut sogm = Sogm::zeros(foresee_core::Stamp::from_secs_f64(0.0), 40, 2, 2, 0.12, [0.0, 0.0], 0.1, 0.1);
+        sogm.data.fill(0.5);
+        let before = sogm.clone();
+        Method::plain(Source::GtSogm).truncate(&mut sogm);
+        assert_eq!(sogm, before, "no horizon: unchanged");
+        let m: Method = "GtSOGM_h10".parse().unwrap();
+        m.truncate(&mut sogm);
+        for t in 0..40 {
+            let dynamic = sogm.layer(t, SogmClass::Dynamic).iter().sum::<f32>();
+            assert_eq!(dynamic, if t < 10 { 2.0 } else { 0.0 }, "layer {t} at {:.1} s", 0.1 * (t + 1) as f64);
+            assert_eq!(sogm.layer(t, SogmClass::Permanent), before.layer(t, SogmClass::Permanent));
+            assert_eq!(sogm.layer(t, SogmClass::Movable), before.layer(t, SogmClass::Movable));
+        }
     }
 
     #[test]

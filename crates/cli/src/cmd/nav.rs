@@ -30,7 +30,8 @@ pub struct ExperimentArgs {
     #[arg(long, default_value = "atrium")]
     pub world: String,
     /// Methods, comma-separated: NoPreds, IgnoreDyn, LinSOGM, GtSOGM, DeepSOGM; add `_p1` or
-    /// `_no_t` for the ablations (p = 1, no time diffusion).
+    /// `_no_t` for the ablations (p = 1, no time diffusion), or `_hN` to keep only the first
+    /// N/10 s of the dynamic prediction (a diagnostic: `GtSOGM_h10`).
     #[arg(long, default_value = "nopreds,ignoredyn,linsogm,gtsogm")]
     pub methods: String,
     /// Runs per method.
