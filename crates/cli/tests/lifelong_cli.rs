@@ -1,7 +1,7 @@
 //! `foresee experiment lifelong --quick` end to end on two rows of one world: the data is
 //! recorded, mapped and annotated, each row trains and is evaluated, the table is written
-//! under the budget's name, a rerun reuses the rows, another evaluation stride re-evaluates without retraining, and
-//! another budget trains afresh.
+//! under the budget's name, a rerun reuses the rows, another evaluation stride re-evaluates
+//! without retraining, and another budget trains afresh.
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;

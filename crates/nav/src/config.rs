@@ -276,13 +276,13 @@ impl Method {
 
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let suffix = match self.ablation {
-            Ablation::None => String::new(),
-            Ablation::P1 => "_p1".into(),
-            Ablation::NoTimeDiffusion => "_no_t".into(),
-            Ablation::Horizon(tenths) => format!("_h{tenths}"),
-        };
-        write!(f, "{}{suffix}", self.source.name())
+        f.write_str(self.source.name())?;
+        match self.ablation {
+            Ablation::None => Ok(()),
+            Ablation::P1 => f.write_str("_p1"),
+            Ablation::NoTimeDiffusion => f.write_str("_no_t"),
+            Ablation::Horizon(tenths) => write!(f, "_h{tenths}"),
+        }
     }
 }
 

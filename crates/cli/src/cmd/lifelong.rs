@@ -242,12 +242,15 @@ struct RowResult {
     baselines: Vec<(String, Vec<(String, Scores)>)>,
     /// The `--eval-every` the scores were computed with (results written before it was stored
     /// were all made with the default, 10).
-    #[serde(default = "legacy_eval_every")]
+    #[serde(default = "default_eval_every")]
     eval_every: usize,
 }
 
-fn legacy_eval_every() -> usize {
-    10
+/// The default `--eval-every` (outside `--quick`).
+const DEFAULT_EVAL_EVERY: usize = 10;
+
+fn default_eval_every() -> usize {
+    DEFAULT_EVAL_EVERY
 }
 
 fn scores(report: &SogmReport, method: &str) -> Option<Scores> {
@@ -303,7 +306,7 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         val_frames: 4,
         ..TrainConfig::default()
     };
-    let every = a.eval_every.unwrap_or(if quick { 20 } else { 10 });
+    let every = a.eval_every.unwrap_or(if quick { 20 } else { DEFAULT_EVAL_EVERY });
     let srcs = sources(quick);
     let counts: Vec<usize> = srcs.iter().map(|s| s.crowd_s.len()).collect();
     let table = select_rows(rows(&counts), &a.rows)?;
