@@ -15,3 +15,17 @@ pub fn bar(quiet: bool, len: u64, message: &str, unit: &str) -> ProgressBar {
     bar.set_message(message.to_string());
     bar
 }
+
+/// Prints a line above `bar`. A bar that stderr cannot show (not a terminal: a log file, CI)
+/// drops `println`, so the line goes to stderr as plain text there; `quiet` drops it.
+pub fn note(bar: &ProgressBar, quiet: bool, line: impl AsRef<str>) {
+    use std::io::IsTerminal;
+    if quiet {
+        return;
+    }
+    if bar.is_hidden() || !std::io::stderr().is_terminal() {
+        eprintln!("{}", line.as_ref());
+    } else {
+        bar.println(line);
+    }
+}

@@ -137,9 +137,16 @@ fn train_resume_eval_predict() {
     args.extend(common);
     ok(&args);
     assert_eq!(losses(&out_b).len(), 3);
+    // without --quiet and with stderr a pipe (not a terminal): the bar is hidden, but its lines
+    // reach stderr as plain text
     let mut args = vec!["train", r, "--out", b, "--epochs", "2", "--resume"];
-    args.extend(common);
-    ok(&args);
+    args.extend(&common[..common.len() - 1]);
+    let o = run(&args);
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    for needle in ["starting at step 3", "epoch 1: validation AP Total", "usable frames"] {
+        assert!(err.contains(needle), "stderr should have `{needle}`:\n{err}");
+    }
     let resumed = losses(&out_b);
     assert_eq!(resumed.len(), 6);
     for ((sa, la), (sb, lb)) in full.iter().zip(&resumed) {

@@ -16,6 +16,15 @@ pub struct Cloud {
     pub labels: Vec<u8>,
 }
 
+impl Cloud {
+    /// Appends `point` with the one-hot feature of channel `k` (of `dim`), without allocating.
+    pub fn push_one_hot(&mut self, point: [f32; 3], k: usize) {
+        debug_assert!(k < self.dim, "channel {k} of {}", self.dim);
+        self.points.push(point);
+        self.features.extend((0..self.dim).map(|j| if j == k { 1.0 } else { 0.0 }));
+    }
+}
+
 /// Subsamples `cloud` on a grid of `dl_m` cells: one output point per occupied cell at the
 /// barycentre of its points, the mean of their features and the majority label (ties → the
 /// smaller label). Output order is the order in which cells are first met, so the result is

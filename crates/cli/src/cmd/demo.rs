@@ -455,7 +455,7 @@ pub(super) fn train_run(
             bar.inc(1);
         }
         TrainEvent::Validation(v) => {
-            bar.println(format!("  epoch {}: validation AP Total {:.2} %", v.epoch, 100.0 * v.ap_total))
+            progress::note(&bar, quiet, format!("  epoch {}: validation AP Total {:.2} %", v.epoch, 100.0 * v.ap_total))
         }
         TrainEvent::Checkpoint(_) => {}
     });

@@ -282,9 +282,13 @@ pub fn train(a: TrainArgs) -> Result<()> {
     let outcome = foresee_net::train::train(&cfg, &opts, &mut |e| match e {
         TrainEvent::Ready { roots, val_frames, start_step } => {
             for (r, n, d) in roots {
-                bar.println(format!("{}: {n} usable frames, {d} dynamic", r.display()));
+                crate::progress::note(&bar, a.quiet, format!("{}: {n} usable frames, {d} dynamic", r.display()));
             }
-            bar.println(format!("{val_frames} validation frames; starting at step {start_step}"));
+            crate::progress::note(
+                &bar,
+                a.quiet,
+                format!("{val_frames} validation frames; starting at step {start_step}"),
+            );
             bar.set_position(start_step);
         }
         TrainEvent::Step(r) => {
@@ -293,19 +297,25 @@ pub fn train(a: TrainArgs) -> Result<()> {
             bar.set_message(format!("train e{} loss {:.4} (prop {:.4}) {fps:.2} frames/s", r.epoch, r.loss, r.prop));
             bar.inc(1);
         }
-        TrainEvent::Validation(v) => bar.println(format!(
-            "epoch {}: validation AP Total {:.2} % (original code's AP {:.2} %), AP 1/2/3 s {:.2}/{:.2}/{:.2} %, \
+        TrainEvent::Validation(v) => crate::progress::note(
+            &bar,
+            a.quiet,
+            format!(
+                "epoch {}: validation AP Total {:.2} % (original code's AP {:.2} %), AP 1/2/3 s {:.2}/{:.2}/{:.2} %, \
              recall at p > 0.4: 1 s {:.2}, 2 s {:.2}",
-            v.epoch,
-            100.0 * v.ap_total,
-            100.0 * v.ap_total_original,
-            100.0 * v.ap_at[0],
-            100.0 * v.ap_at[1],
-            100.0 * v.ap_at[2],
-            v.recall_p04[0],
-            v.recall_p04[1],
-        )),
-        TrainEvent::Checkpoint(p) => bar.println(format!("checkpoint saved in {}", p.display())),
+                v.epoch,
+                100.0 * v.ap_total,
+                100.0 * v.ap_total_original,
+                100.0 * v.ap_at[0],
+                100.0 * v.ap_at[1],
+                100.0 * v.ap_at[2],
+                v.recall_p04[0],
+                v.recall_p04[1],
+            ),
+        ),
+        TrainEvent::Checkpoint(p) => {
+            crate::progress::note(&bar, a.quiet, format!("checkpoint saved in {}", p.display()))
+        }
     });
     bar.finish_and_clear();
     match outcome? {

@@ -171,10 +171,7 @@ pub fn build_example(
             if d.norm_squared() >= r2 {
                 continue;
             }
-            raw.points.push([d.x as f32, d.y as f32, d.z as f32]);
-            let mut feat = vec![0.0; m];
-            feat[k] = 1.0;
-            raw.features.extend(feat);
+            raw.push_one_hot([d.x as f32, d.y as f32, d.z as f32], k);
             if with_labels {
                 raw.labels.push(frame.labels[i]);
             }
@@ -261,8 +258,7 @@ pub fn online_cloud(frames: &[&[[f64; 3]]], centre: [f64; 3], cfg: &DataConfig, 
         for p in frame.iter() {
             let d = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
             if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < r2 {
-                raw.points.push([d[0] as f32, d[1] as f32, d[2] as f32]);
-                raw.features.extend((0..m).map(|j| if j == k { 1.0 } else { 0.0 }));
+                raw.push_one_hot([d[0] as f32, d[1] as f32, d[2] as f32], k);
             }
         }
     }
