@@ -1,13 +1,19 @@
-//! Progress bars with rate and ETA, hidden with `--quiet`/`--json` or when stderr is not a terminal.
+//! Progress bars with rate and ETA, hidden with `--quiet`/`--json`. When stderr is not a
+//! terminal (a log file, CI), a bar becomes a plain line every [`LOG_EVERY_S`] seconds instead
+//! of nothing, so that a long job run under `nohup` still shows where it is.
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::{self, IsTerminal};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle, TermLike};
+
+/// Seconds between two progress lines when stderr is not a terminal.
+pub const LOG_EVERY_S: u64 = 30;
 
 /// A bar of `len` items (`len` may be set later); hidden when `quiet`.
 pub fn bar(quiet: bool, len: u64, message: &str, unit: &str) -> ProgressBar {
-    let bar = ProgressBar::new(len);
-    if quiet {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
+    let bar = ProgressBar::with_draw_target(Some(len), draw_target(quiet, io::stderr().is_terminal()));
     let template = format!("{{msg}} [{{bar:30}}] {{pos}}/{{len}} {unit} ({{per_sec}}, ETA {{eta}})");
     if let Ok(style) = ProgressStyle::with_template(&template) {
         bar.set_style(style.progress_chars("=> "));
@@ -16,16 +22,153 @@ pub fn bar(quiet: bool, len: u64, message: &str, unit: &str) -> ProgressBar {
     bar
 }
 
+fn draw_target(quiet: bool, terminal: bool) -> ProgressDrawTarget {
+    match (quiet, terminal) {
+        (true, _) => ProgressDrawTarget::hidden(),
+        (false, true) => ProgressDrawTarget::stderr(),
+        (false, false) => ProgressDrawTarget::term_like_with_hz(
+            Box::new(LogLines::new(Duration::from_secs(LOG_EVERY_S), Box::new(io::stderr()))),
+            1,
+        ),
+    }
+}
+
 /// Prints a line above `bar`. A bar that stderr cannot show (not a terminal: a log file, CI)
 /// drops `println`, so the line goes to stderr as plain text there; `quiet` drops it.
 pub fn note(bar: &ProgressBar, quiet: bool, line: impl AsRef<str>) {
-    use std::io::IsTerminal;
     if quiet {
         return;
     }
-    if bar.is_hidden() || !std::io::stderr().is_terminal() {
+    if bar.is_hidden() || !io::stderr().is_terminal() {
         eprintln!("{}", line.as_ref());
     } else {
         bar.println(line);
+    }
+}
+
+/// A [`TermLike`] that turns indicatif's redraws into plain lines, at most one per `every`
+/// (the first at once): cursor moves are ignored, the padding is trimmed.
+struct LogLines {
+    every: Duration,
+    state: Mutex<LogState>,
+}
+
+struct LogState {
+    pending: String,
+    last: Option<Instant>,
+    sink: Box<dyn io::Write + Send>,
+}
+
+impl std::fmt::Debug for LogLines {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LogLines").field("every", &self.every).finish_non_exhaustive()
+    }
+}
+
+impl LogLines {
+    fn new(every: Duration, sink: Box<dyn io::Write + Send>) -> Self {
+        Self { every, state: Mutex::new(LogState { pending: String::new(), last: None, sink }) }
+    }
+
+    fn with_state<T>(&self, f: impl FnOnce(&mut LogState) -> io::Result<T>) -> io::Result<T> {
+        let mut s = self.state.lock().map_err(|_| io::Error::other("progress log poisoned"))?;
+        f(&mut s)
+    }
+}
+
+impl TermLike for LogLines {
+    fn width(&self) -> u16 {
+        120
+    }
+    fn move_cursor_up(&self, _: usize) -> io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_down(&self, _: usize) -> io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_right(&self, _: usize) -> io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_left(&self, _: usize) -> io::Result<()> {
+        Ok(())
+    }
+    fn write_line(&self, s: &str) -> io::Result<()> {
+        self.with_state(|st| {
+            st.pending.push_str(s);
+            st.pending.push('\n');
+            Ok(())
+        })
+    }
+    fn write_str(&self, s: &str) -> io::Result<()> {
+        self.with_state(|st| {
+            st.pending.push_str(s);
+            Ok(())
+        })
+    }
+    fn clear_line(&self) -> io::Result<()> {
+        Ok(())
+    }
+    fn flush(&self) -> io::Result<()> {
+        let every = self.every;
+        self.with_state(|st| {
+            let text = std::mem::take(&mut st.pending);
+            let due = st.last.is_none_or(|t| t.elapsed() >= every);
+            let lines: Vec<&str> =
+                text.split(['\n', '\r']).map(str::trim_end).filter(|l| !l.trim().is_empty()).collect();
+            if due && !lines.is_empty() {
+                for l in lines {
+                    writeln!(st.sink, "{l}")?;
+                }
+                st.sink.flush()?;
+                st.last = Some(Instant::now());
+            }
+            Ok(())
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    /// A sink the test can read back.
+    #[derive(Clone, Default)]
+    struct Shared(Arc<Mutex<Vec<u8>>>);
+
+    impl io::Write for Shared {
+        fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn log_lines_are_plain_and_throttled() {
+        let sink = Shared::default();
+        let term = LogLines::new(Duration::from_secs(3600), Box::new(sink.clone()));
+        term.write_str("\rtrain [==>   ] 3/10 steps      ").unwrap();
+        term.flush().unwrap();
+        term.write_str("\rtrain [===>  ] 4/10 steps      ").unwrap();
+        term.flush().unwrap(); // within the interval: dropped
+        let out = String::from_utf8(sink.0.lock().unwrap().clone()).unwrap();
+        assert_eq!(out, "train [==>   ] 3/10 steps\n");
+        let fast = LogLines::new(Duration::ZERO, Box::new(sink.clone()));
+        fast.write_str("a  ").unwrap();
+        fast.flush().unwrap();
+        fast.write_str("b").unwrap();
+        fast.flush().unwrap();
+        let out = String::from_utf8(sink.0.lock().unwrap().clone()).unwrap();
+        assert!(out.ends_with("steps\na\nb\n"), "{out:?}");
+    }
+
+    #[test]
+    fn quiet_hides_and_a_pipe_logs() {
+        assert!(draw_target(true, true).is_hidden());
+        assert!(draw_target(true, false).is_hidden());
+        assert!(!draw_target(false, false).is_hidden());
     }
 }

@@ -144,7 +144,7 @@ fn train_resume_eval_predict() {
     let o = run(&args);
     assert!(o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    for needle in ["starting at step 3", "epoch 1: validation AP Total", "usable frames"] {
+    for needle in ["starting at step 3", "epoch 1: validation AP Total", "usable frames", "steps ("] {
         assert!(err.contains(needle), "stderr should have `{needle}`:\n{err}");
     }
     let resumed = losses(&out_b);
