@@ -52,6 +52,26 @@ fn lifelong_quick_two_rows_resume_and_budget() {
     assert_eq!(std::fs::read_to_string(out.join("table_1x2.md")).unwrap(), md);
     assert!(std::fs::read_to_string(out.join("table.md")).unwrap().contains("1 × 3 steps"));
 
+    // A longer budget continues from the shorter one's row: its first steps are the same.
+    let o = lifelong(&out, "A1", &["--epochs", "2", "--steps-per-epoch", "3", "--continue-from", "1x3"]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("  A1: continues from"), "{text}");
+    let log = |b: &str| std::fs::read_to_string(out.join(format!("runs/{b}/00_A1/log.csv"))).unwrap();
+    let (short, long) = (log("1x3"), log("2x3"));
+    assert_eq!(long.lines().count(), 1 + 6, "{long}");
+    assert!(long.starts_with(&short), "the first 3 steps are the shorter run's:\n{short}\n{long}");
+    assert!(out.join("runs/2x3/00_A1/lifelong.json").is_file() && !out.join("runs/2x3/00_A1.partial").exists());
+    for (flag, needle) in [("1x2", "steps per epoch"), ("3x3", "at most 2 epochs"), ("13", "EPOCHSxSTEPS")] {
+        let o = Command::new(env!("CARGO_BIN_EXE_foresee"))
+            .args(["experiment", "lifelong", "--quick", "--quiet", "--rows", "A1", "--epochs", "2"])
+            .args(["--steps-per-epoch", "3", "--continue-from", flag, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(needle), "{flag}: {err}");
+    }
+
     // Another evaluation stride re-evaluates the trained row without training it again.
     let o = lifelong(&out, "A1", &["--eval-every", "7"]);
     let text = String::from_utf8_lossy(&o.stdout).to_string();

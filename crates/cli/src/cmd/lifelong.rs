@@ -61,6 +61,51 @@ pub struct LifelongArgs {
     /// case and spaces ignored). Only the sources they need are prepared. Default: all.
     #[arg(long, value_delimiter = ',')]
     pub rows: Vec<String>,
+    /// Start every row that has no training of its own in this budget from its folder of a
+    /// shorter budget `EPOCHSxSTEPS` with the same steps per epoch (e.g. `25x150`), and train
+    /// it on. The learning rate falls per epoch, so this gives the longer budget's network.
+    #[arg(long, value_name = "EPOCHSxSTEPS")]
+    pub continue_from: Option<String>,
+}
+
+/// Parses a budget folder name `EPOCHSxSTEPS`.
+fn parse_budget(s: &str) -> Option<(usize, usize)> {
+    let (e, st) = s.split_once('x')?;
+    Some((e.parse().ok()?, st.parse().ok()?))
+}
+
+/// Seeds the row folder `dir` from the same row of the budget folder `from` (a finished or
+/// interrupted training, without its evaluation), unless `dir` already has a training.
+/// Copied under a temporary name, then renamed, so a crash leaves no half row.
+fn continue_row(from: &Path, dir: &Path, name: &str) -> Result<()> {
+    use foresee_net::train::files;
+    if dir.join(files::STATE).exists() {
+        return Ok(());
+    }
+    let Some(leaf) = dir.file_name() else { bail!("bad row folder {}", dir.display()) };
+    let src = from.join(leaf);
+    if !src.join(files::STATE).exists() {
+        println!("  {name}: not in {}, trained from the start", from.display());
+        return Ok(());
+    }
+    let tmp = dir.with_extension("partial");
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp)?;
+    }
+    std::fs::create_dir_all(&tmp)?;
+    for entry in std::fs::read_dir(&src)? {
+        let entry = entry?;
+        let file = entry.file_name();
+        if entry.file_type()?.is_file() && file != "lifelong.json" {
+            std::fs::copy(entry.path(), tmp.join(&file))?;
+        }
+    }
+    if dir.exists() {
+        std::fs::remove_dir_all(dir)?;
+    }
+    std::fs::rename(&tmp, dir)?;
+    println!("  {name}: continues from {}", src.display());
+    Ok(())
 }
 
 /// One data source: a world, its crowd, and the sessions recorded in it.
@@ -310,6 +355,22 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     let srcs = sources(quick);
     let counts: Vec<usize> = srcs.iter().map(|s| s.crowd_s.len()).collect();
     let table = select_rows(rows(&counts), &a.rows)?;
+    let from = match &a.continue_from {
+        None => None,
+        Some(f) => {
+            let Some((e, st)) = parse_budget(f) else {
+                bail!("--continue-from {f:?}: expected EPOCHSxSTEPS, e.g. 25x150");
+            };
+            if st != cfg.steps_per_epoch || e > cfg.epochs {
+                bail!(
+                    "--continue-from {f}: needs the same steps per epoch ({}) and at most {} epochs",
+                    cfg.steps_per_epoch,
+                    cfg.epochs
+                );
+            }
+            Some(a.out.join("runs").join(f))
+        }
+    };
     let needed: Vec<bool> = (0..srcs.len()).map(|k| table.iter().any(|(_, r)| r.take[k] > 0)).collect();
     println!("foresee experiment lifelong → {}", a.out.display());
     println!(
@@ -378,6 +439,9 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         }
         let mut rcfg = cfg.clone();
         rcfg.sampler.shares = shares;
+        if let Some(from) = &from {
+            continue_row(from, &dir, &row.name)?;
+        }
         println!("  {} ({} sessions)", row.name, sessions.len());
         train_run(&rcfg, roots, sessions.clone(), val_names, &dir, &format!("training {}", row.name), a.quiet)?;
         let model = super::net::load_model(&dir, None)?;
