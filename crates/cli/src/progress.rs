@@ -33,16 +33,17 @@ fn draw_target(quiet: bool, terminal: bool) -> ProgressDrawTarget {
     }
 }
 
-/// Prints a line above `bar`. A bar that stderr cannot show (not a terminal: a log file, CI)
-/// drops `println`, so the line goes to stderr as plain text there; `quiet` drops it.
+/// Prints a line above `bar`; `quiet` drops it. When stderr is not a terminal the bar is a
+/// throttled [`LogLines`], which would drop a `println` that came within its interval, so the
+/// line goes straight to stderr there.
 pub fn note(bar: &ProgressBar, quiet: bool, line: impl AsRef<str>) {
     if quiet {
         return;
     }
-    if bar.is_hidden() || !io::stderr().is_terminal() {
-        eprintln!("{}", line.as_ref());
-    } else {
+    if io::stderr().is_terminal() {
         bar.println(line);
+    } else {
+        eprintln!("{}", line.as_ref());
     }
 }
 

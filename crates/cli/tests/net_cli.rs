@@ -137,8 +137,8 @@ fn train_resume_eval_predict() {
     args.extend(common);
     ok(&args);
     assert_eq!(losses(&out_b).len(), 3);
-    // without --quiet and with stderr a pipe (not a terminal): the bar is hidden, but its lines
-    // reach stderr as plain text
+    // without --quiet and with stderr a pipe (not a terminal): the bar becomes plain progress
+    // lines and the lines printed above it reach stderr as plain text
     let mut args = vec!["train", r, "--out", b, "--epochs", "2", "--resume"];
     args.extend(&common[..common.len() - 1]);
     let o = run(&args);
