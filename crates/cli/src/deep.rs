@@ -12,11 +12,13 @@
 
 use anyhow::{Context, Result};
 use foresee_core::Stamp;
+use foresee_nav::config::Ablation;
 use foresee_nav::experiment::{PredictorFactory, RunContext};
 use foresee_nav::grid::{SogmWindow, StaticRaster};
 use foresee_nav::predict::StaticChannels;
 use foresee_nav::{NavError, PredictInput, Predictor};
 use foresee_net::SogmNet;
+use foresee_net::calibrate::Calibration;
 use foresee_net::data::DataConfig;
 use foresee_net::data::example::online_cloud;
 use foresee_net::fast::FastNet;
@@ -33,12 +35,28 @@ pub struct NetPredictor {
     every: usize,
     frames: VecDeque<Vec<[f64; 3]>>,
     seen: usize,
+    calibration: Option<Arc<Calibration>>,
 }
 
 impl NetPredictor {
     /// A predictor running `model` every `every` frames (1: every frame).
     pub fn new(model: SogmNet, data: DataConfig, statics: StaticChannels, every: usize) -> NetPredictor {
-        NetPredictor { net: FastNet::new(&model), data, statics, every: every.max(1), frames: VecDeque::new(), seen: 0 }
+        NetPredictor {
+            net: FastNet::new(&model),
+            data,
+            statics,
+            every: every.max(1),
+            frames: VecDeque::new(),
+            seen: 0,
+            calibration: None,
+        }
+    }
+
+    /// Scales the network's dynamic channel by `calibration`'s per-step gains before use
+    /// (`DeepSOGM_cal`).
+    pub fn with_calibration(mut self, calibration: Arc<Calibration>) -> NetPredictor {
+        self.calibration = Some(calibration);
+        self
     }
 }
 
@@ -98,9 +116,12 @@ impl Predictor for NetPredictor {
         let cloud = online_cloud(&refs, input.sensor_xyz, &self.data, self.net.config());
         // An inference error (e.g. an empty frame) means no prediction this frame; the planner's
         // age limit stops the robot if they keep failing.
-        let p = self.net.predict_clouds(std::slice::from_ref(&cloud)).ok()?.into_iter().next()?;
-        let (mut sogm, window) = self.statics.sogm(input);
+        let mut p = self.net.predict_clouds(std::slice::from_ref(&cloud)).ok()?.into_iter().next()?;
         let g = &self.net.config().grid;
+        if let Some(c) = &self.calibration {
+            c.apply(&mut p.future, g.size_cells * g.size_cells);
+        }
+        let (mut sogm, window) = self.statics.sogm(input);
         paste_dynamic(
             &mut sogm,
             &window,
@@ -122,19 +143,54 @@ pub fn weights_digest(checkpoint: &Path) -> Result<String> {
     Ok(format!("{:016x}", foresee_nav::experiment::fnv64(&bytes)))
 }
 
-/// A factory of [`NetPredictor`]s for `run_experiment_with`, from a training folder, and an
-/// id of what it loaded (the checkpoint digest and the rate) for the experiment fingerprint.
-pub fn factory(checkpoint: &Path, every: usize) -> Result<(Box<PredictorFactory>, String)> {
+/// DeepSOGM predictors for `run_experiment_with`, and what defines them for the experiment
+/// fingerprint.
+pub struct DeepFactory {
+    /// Builds one run's predictor (calibrated for `DeepSOGM_cal`).
+    pub factory: Box<PredictorFactory>,
+    /// The checkpoint's preset and digest and the prediction rate.
+    pub id: String,
+    /// The digest of `calibration.json`, when it was loaded.
+    pub calibration_id: Option<String>,
+}
+
+/// A factory of [`NetPredictor`]s from a training folder. With `calibrated`, the folder's
+/// `calibration.json` (`foresee eval sogm --calibrate`) is loaded and checked here, and used
+/// by the runs of `DeepSOGM_cal`.
+pub fn factory(checkpoint: &Path, every: usize, calibrated: bool) -> Result<DeepFactory> {
     let model = crate::cmd::net::load_model(checkpoint, None)?;
     let data = foresee_net::predict::data_config_of(checkpoint)?;
     let id = format!("{}:{}:every{every}", model.config.preset, weights_digest(checkpoint)?);
+    let calibration = if calibrated {
+        let c = Calibration::load(checkpoint, model.config.propagation.steps).with_context(|| {
+            format!(
+                "DeepSOGM_cal: run `foresee eval sogm <root> --checkpoint {} --calibrate` first",
+                checkpoint.display()
+            )
+        })?;
+        Some(Arc::new(c))
+    } else {
+        None
+    };
+    let calibration_id = match &calibration {
+        Some(_) => {
+            let path = checkpoint.join(foresee_net::calibrate::FILE);
+            let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+            Some(format!("{:016x}", foresee_nav::experiment::fnv64(&bytes)))
+        }
+        None => None,
+    };
     let model = Arc::new(model);
     let f = move |ctx: &RunContext<'_>| -> Result<Box<dyn Predictor>, NavError> {
         let raster = Arc::new(StaticRaster::from_world(ctx.world, ctx.config.prediction.geometry.cell_m));
         let statics = StaticChannels::new(ctx.config.prediction, raster);
-        Ok(Box::new(NetPredictor::new((*model).clone(), data.clone(), statics, every)))
+        let p = NetPredictor::new((*model).clone(), data.clone(), statics, every);
+        Ok(Box::new(match (&calibration, ctx.method.ablation == Ablation::Calibrated) {
+            (Some(c), true) => p.with_calibration(c.clone()),
+            _ => p,
+        }))
     };
-    Ok((Box::new(f), id))
+    Ok(DeepFactory { factory: Box::new(f), id, calibration_id })
 }
 
 #[cfg(test)]
@@ -211,6 +267,57 @@ mod tests {
         assert!(dynamic.iter().any(|&v| v > 0.1));
         // the walls of the Atrium are in the permanent channel
         assert!(sogm.layer(0, SogmClass::Permanent).iter().any(|&v| v > 0.0));
+
+        // the same network and frames with a calibration of gain 1 up to 1 s and 4 after:
+        // the network's cells are scaled and clamped to 1 before the bilinear resampling, so
+        // a resampled value is the same where the gain is 1, and between the uncalibrated one
+        // and min(1, 4 × it) after; the static channels are the same
+        let steps = 40;
+        let thresholds: Vec<f32> = (0..steps).map(|t| if t < 10 { 0.4 } else { 0.1 }).collect();
+        let cal = Calibration {
+            format: foresee_net::calibrate::FORMAT,
+            target: 0.4,
+            times_s: (0..steps).map(|t| 0.1 * (t + 1) as f32).collect(),
+            thresholds,
+            f1: vec![0.0; steps],
+            precision: vec![0.0; steps],
+            recall: vec![0.0; steps],
+            precision_at_target: vec![0.0; steps],
+            recall_at_target: vec![0.0; steps],
+            frames: 0,
+            sessions: Vec::new(),
+        };
+        let raster = Arc::new(StaticRaster::from_world(&world, nav.prediction.geometry.cell_m));
+        let statics = StaticChannels::new(nav.prediction, raster);
+        let model = cfg.init(&Device::flex()).unwrap();
+        let mut q = NetPredictor::new(model, DataConfig::default(), statics, 2).with_calibration(Arc::new(cal));
+        let mut calibrated = None;
+        for k in 0..3 {
+            let stamp_s = 0.1 * k as f64;
+            frame.stamp_s = stamp_s;
+            let input = PredictInput {
+                stamp_s,
+                robot_xy: robot,
+                robot_yaw_rad: 0.0,
+                sensor_xyz: [robot[0], robot[1], 0.58],
+                frame: &frame,
+                actors: &[],
+            };
+            calibrated = q.predict(&input);
+        }
+        let c = calibrated.unwrap();
+        for t in [0, 9] {
+            assert_eq!(c.layer(t, SogmClass::Dynamic), sogm.layer(t, SogmClass::Dynamic), "step {t}");
+        }
+        for t in [10, 39] {
+            let (before, after) = (sogm.layer(t, SogmClass::Dynamic), c.layer(t, SogmClass::Dynamic));
+            for (a, b) in before.iter().zip(after) {
+                assert!(*b >= a - 1e-6 && *b <= (4.0 * a).min(1.0) + 1e-5, "step {t}: {a} → {b}");
+            }
+            assert!(after.iter().sum::<f32>() > 1.5 * before.iter().sum::<f32>(), "step {t}");
+        }
+        assert!(c.layer(10, SogmClass::Dynamic).contains(&1.0), "clamped");
+        assert_eq!(c.layer(0, SogmClass::Permanent), sogm.layer(0, SogmClass::Permanent));
     }
 
     #[test]

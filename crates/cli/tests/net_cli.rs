@@ -84,6 +84,7 @@ fn train_resume_eval_predict() {
     fails(&["train", r, "--preset", "tiny", "--config", c, "--out", a, "--quiet"], &["no annotated session", r]);
     let pick = ["train", r, "--preset", "tiny", "--config", c, "--out", a, "--quiet", "--sessions", train_s.as_str()];
     fails(&pick, &["no annotated frames", train_s]);
+    fails(&["eval", "sogm", r], &["no annotated session", r]);
     ok(&["net", "ideal-labels", r]);
     // a 3 s session has no frame with 4 s of following frames (cpu preset horizon)
     fails(&["eval", "sogm", r, "--preset", "cpu"], &["4.0 s"]);
@@ -165,6 +166,29 @@ fn train_resume_eval_predict() {
     assert_eq!(v["report"]["times_s"].as_array().unwrap().len(), 4);
     let table = ok(&["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "8"]);
     assert!(table.contains("GtSOGM") && table.contains("Total"), "{table}");
+
+    // per-step thresholds for DeepSOGM_cal: only with a network; written beside it
+    fails(&["eval", "sogm", r, "--sessions", val_s, "--calibrate"], &["--calibrate needs --checkpoint"]);
+    // the default selection is the annotated sessions (the third one has no annotations)
+    let json = ok(&["eval", "sogm", r, "--checkpoint", a, "--every", "8", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert!(v["report"]["frames"].as_u64().unwrap() > 0, "{v}");
+    let json =
+        ok(&["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "4", "--json", "--calibrate"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out_a.join("calibration.json")).unwrap()).unwrap();
+    // the same calibration on stdout and in the file (f32 values printed as f64 on stdout)
+    assert_eq!(v["calibration"]["calibration"]["f1"], file["f1"]);
+    let thresholds = file["thresholds"].as_array().unwrap();
+    for (a, b) in thresholds.iter().zip(v["calibration"]["calibration"]["thresholds"].as_array().unwrap()) {
+        assert!((a.as_f64().unwrap() - b.as_f64().unwrap()).abs() < 1e-6, "{a} {b}");
+    }
+    assert_eq!(thresholds.len(), 4, "one per step");
+    assert!(thresholds.iter().all(|t| (0.0..=1.0).contains(&t.as_f64().unwrap())), "{file}");
+    assert_eq!(file["sessions"][0], val_s.as_str());
+    let table = ok(&["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "8", "--calibrate"]);
+    assert!(table.contains("| t (s) | τ* | gain |") && table.contains("calibration.json"), "{table}");
 
     // prediction: npy, png, gif
     let pred = dir.path().join("pred");

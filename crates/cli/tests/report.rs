@@ -537,6 +537,36 @@ fn demo_quick_ends_with_the_report_resumes_and_feeds_export_and_deepsogm() {
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(nav.join("results.json")).unwrap()).unwrap();
     assert_eq!(v["runs"][0]["method"], "DeepSOGM", "{v}");
     assert!(v["runs"][0]["metrics"]["time_to_finish_s"].as_f64().is_some(), "{v}");
+
+    // DeepSOGM_cal needs the checkpoint's calibration first, and says how to make it
+    let cal = ["nav", "experiment", "--world", world, "--methods", "deepsogm,deepsogm_cal", "--runs", "1"];
+    let with = |args: &[&str]| {
+        foresee()
+            .args(args)
+            .args(["--density", "0.035", "--seed0", "11", "--quiet", "--checkpoint"])
+            .arg(tmp.path().join("train"))
+            .arg("--out")
+            .arg(&nav)
+            .output()
+            .unwrap()
+    };
+    let out = with(&cal);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--calibrate"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = foresee()
+        .args(["eval", "sogm"])
+        .arg(tmp.path().join("data"))
+        .arg("--checkpoint")
+        .arg(tmp.path().join("train"))
+        .args(["--every", "20", "--quiet", "--calibrate"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = with(&cal);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(nav.join("results.json")).unwrap()).unwrap();
+    let methods: Vec<&str> = v["runs"].as_array().unwrap().iter().map(|r| r["method"].as_str().unwrap()).collect();
+    assert_eq!(methods, ["DeepSOGM", "DeepSOGM_cal"], "{v}");
 }
 
 #[test]

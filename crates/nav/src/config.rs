@@ -211,6 +211,11 @@ pub enum Ablation {
     /// in tenths of a second, and zeroed after it (`GtSOGM_h10`: the true future, 1 s of it).
     /// It shows how much of a method's result comes from how far ahead it sees.
     Horizon(u8),
+    /// Not in the paper, DeepSOGM only: each step of the network's dynamic channel is scaled
+    /// by the gain of the checkpoint's `calibration.json` (`foresee eval sogm --calibrate`),
+    /// so that the SRM's risk threshold falls at the step's F1-optimal threshold
+    /// (`DeepSOGM_cal`).
+    Calibrated,
 }
 
 /// A navigation method: a prediction source and an SRM ablation. Written as the paper's
@@ -245,7 +250,7 @@ impl Method {
             Ablation::None => {}
             Ablation::P1 => c.power = 1.0,
             Ablation::NoTimeDiffusion => c.time_diffusion = false,
-            Ablation::Horizon(_) => {}
+            Ablation::Horizon(_) | Ablation::Calibrated => {}
         }
         c
     }
@@ -282,6 +287,7 @@ impl fmt::Display for Method {
             Ablation::P1 => f.write_str("_p1"),
             Ablation::NoTimeDiffusion => f.write_str("_no_t"),
             Ablation::Horizon(tenths) => write!(f, "_h{tenths}"),
+            Ablation::Calibrated => f.write_str("_cal"),
         }
     }
 }
@@ -293,6 +299,8 @@ impl FromStr for Method {
             (b, Ablation::P1)
         } else if let Some(b) = s.strip_suffix("_no_t") {
             (b, Ablation::NoTimeDiffusion)
+        } else if let Some(b) = s.strip_suffix("_cal") {
+            (b, Ablation::Calibrated)
         } else if let Some((b, h)) =
             s.rsplit_once("_h").filter(|(_, h)| !h.is_empty() && h.bytes().all(|c| c.is_ascii_digit()))
         {
@@ -306,10 +314,13 @@ impl FromStr for Method {
             .into_iter()
             .find(|m| m.name().eq_ignore_ascii_case(base))
             .ok_or_else(|| {
-                format!("unknown method '{s}': expected NoPreds, IgnoreDyn, LinSOGM, GtSOGM or DeepSOGM, optionally with _p1, _no_t or _hN (horizon N/10 s)")
+                format!("unknown method '{s}': expected NoPreds, IgnoreDyn, LinSOGM, GtSOGM or DeepSOGM, optionally with _p1, _no_t, _hN (horizon N/10 s) or, for DeepSOGM, _cal")
             })?;
         if source == Source::NoPreds && ablation != Ablation::None {
             return Err(format!("'{s}': NoPreds has no SRM to ablate"));
+        }
+        if ablation == Ablation::Calibrated && source != Source::DeepSogm {
+            return Err(format!("'{s}': _cal calibrates the network's thresholds; only DeepSOGM_cal exists"));
         }
         Ok(Method { source, ablation })
     }
@@ -334,8 +345,17 @@ mod tests {
 
     #[test]
     fn method_names_round_trip() {
-        for s in ["NoPreds", "IgnoreDyn", "LinSOGM", "GtSOGM", "DeepSOGM", "GtSOGM_p1", "DeepSOGM_no_t", "LinSOGM_h15"]
-        {
+        for s in [
+            "NoPreds",
+            "IgnoreDyn",
+            "LinSOGM",
+            "GtSOGM",
+            "DeepSOGM",
+            "GtSOGM_p1",
+            "DeepSOGM_no_t",
+            "LinSOGM_h15",
+            "DeepSOGM_cal",
+        ] {
             let m: Method = s.parse().unwrap();
             assert_eq!(m.to_string(), s);
             let j = serde_json::to_string(&m).unwrap();
@@ -343,6 +363,8 @@ mod tests {
         }
         assert!("NoPreds_p1".parse::<Method>().is_err());
         assert!("NoPreds_h10".parse::<Method>().is_err());
+        assert!("GtSOGM_cal".parse::<Method>().unwrap_err().contains("only DeepSOGM_cal"));
+        assert_eq!("deepsogm_cal".parse::<Method>().unwrap().ablation, Ablation::Calibrated);
         assert!("GtSOGM_h999".parse::<Method>().unwrap_err().contains("tenths"));
         let m: Method = "gtsogm_h10".parse().unwrap();
         assert_eq!(

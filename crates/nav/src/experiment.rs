@@ -49,6 +49,9 @@ pub struct ExperimentConfig {
     /// rate): part of the fingerprint of DeepSOGM runs, so that runs of another network are
     /// not reused. Default none.
     pub predictor_id: Option<String>,
+    /// What defines the calibration of `DeepSOGM_cal` (the digest of `calibration.json`):
+    /// part of the fingerprint of its runs only. Default none.
+    pub calibration_id: Option<String>,
 }
 
 impl Default for ExperimentConfig {
@@ -64,6 +67,7 @@ impl Default for ExperimentConfig {
             threads: 0,
             record_traces: false,
             predictor_id: None,
+            calibration_id: None,
         }
     }
 }
@@ -187,6 +191,9 @@ fn fingerprint(cfg: &ExperimentConfig, nav: &NavConfig, method: Method, seed: u6
     });
     if method.source == crate::config::Source::DeepSogm {
         key["predictor"] = serde_json::json!(cfg.predictor_id);
+    }
+    if method.ablation == crate::config::Ablation::Calibrated {
+        key["calibration"] = serde_json::json!(cfg.calibration_id);
     }
     fnv_hex(&key.to_string())
 }

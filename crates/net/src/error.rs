@@ -94,6 +94,14 @@ pub enum NetError {
         /// The underlying error.
         source: serde_json::Error,
     },
+    /// A calibration file that does not fit the network it is used with.
+    #[error("calibration {path}: {reason}")]
+    BadCalibration {
+        /// The `calibration.json` file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// burn's record store refused the weights file.
     #[error("checkpoint weights {path}: {message}")]
     Record {

@@ -13,13 +13,15 @@
 //!   labels); [`sampler`] and [`batcher`]: frame sampling and the producer thread;
 //!   [`train`]: the training loop with checkpoints and exact resumption.
 //! * [`metrics`] and [`eval`]: SOGM AP (standard and the original variant) with the
-//!   [`baselines`]; [`predict`]: `.npy` outputs ([`npy`]) and pictures.
+//!   [`baselines`]; [`predict`]: `.npy` outputs ([`npy`]) and pictures; [`calibrate`]: the
+//!   per-step decision thresholds of the dynamic channel (`DeepSOGM_cal` in navigation).
 //!
 //! "ref §x" in the docs means `reference/network-annotation-sim.md` section x.
 
 pub mod backbone;
 pub mod baselines;
 pub mod batcher;
+pub mod calibrate;
 pub mod checkpoint;
 pub mod config;
 pub mod data;

@@ -113,16 +113,16 @@ fn nav_comparison(dir: &Path, checkpoint: Option<&Path>, quiet: bool) -> Result<
     use foresee_nav::experiment::{ExperimentConfig, render_stored_trace, run_experiment_with, trace_path};
     let names: &[&str] = if checkpoint.is_some() { &["NoPreds", "DeepSOGM", "GtSOGM"] } else { &["NoPreds", "GtSOGM"] };
     let methods = names.iter().map(|m| m.parse()).collect::<Result<Vec<_>, _>>();
-    let factory = checkpoint.map(|c| crate::deep::factory(c, 2)).transpose()?;
+    let factory = checkpoint.map(|c| crate::deep::factory(c, 2, false)).transpose()?;
     let cfg = ExperimentConfig {
         methods: methods.map_err(anyhow::Error::msg)?,
         runs: 2,
         record_traces: true,
-        predictor_id: factory.as_ref().map(|f| f.1.clone()),
+        predictor_id: factory.as_ref().map(|f| f.id.clone()),
         ..ExperimentConfig::default()
     };
     let bar = progress::bar(quiet, (cfg.runs * cfg.methods.len()) as u64, "  navigation runs", "runs");
-    let results = run_experiment_with(&cfg, Some(dir), factory.as_ref().map(|f| f.0.as_ref()), &|p| {
+    let results = run_experiment_with(&cfg, Some(dir), factory.as_ref().map(|f| f.factory.as_ref()), &|p| {
         bar.set_position(p.done as u64)
     })?;
     bar.finish_and_clear();

@@ -128,8 +128,9 @@ fn parse_methods(s: &str) -> Result<Vec<Method>> {
 fn experiment(a: ExperimentArgs) -> Result<()> {
     let methods = parse_methods(&a.methods)?;
     let deep = methods.iter().any(|m| m.source == foresee_nav::Source::DeepSogm);
+    let calibrated = methods.iter().any(|m| m.ablation == foresee_nav::config::Ablation::Calibrated);
     let factory = match (&a.checkpoint, deep) {
-        (Some(dir), true) => Some(crate::deep::factory(dir, a.deep_every)?),
+        (Some(dir), true) => Some(crate::deep::factory(dir, a.deep_every, calibrated)?),
         (None, true) => {
             bail!("DeepSOGM needs a trained network: add --checkpoint DIR (a `foresee train --out` folder)")
         }
@@ -168,7 +169,8 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
         seed0: a.seed0,
         threads: a.threads,
         record_traces: a.traces,
-        predictor_id: factory.as_ref().map(|f| f.1.clone()),
+        predictor_id: factory.as_ref().map(|f| f.id.clone()),
+        calibration_id: factory.as_ref().and_then(|f| f.calibration_id.clone()),
     };
     let total = (cfg.runs * cfg.methods.len()) as u64;
     let bar = progress::bar(a.quiet || a.json, total, "navigation runs", "runs");
@@ -176,7 +178,7 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
     let results = foresee_nav::experiment::run_experiment_with(
         &cfg,
         Some(&a.out),
-        factory.as_ref().map(|f| f.0.as_ref()),
+        factory.as_ref().map(|f| f.factory.as_ref()),
         &|p| bar.set_position(p.done as u64),
     )?;
     bar.finish_and_clear();

@@ -10,6 +10,7 @@ use burn::module::Module;
 use burn::prelude::Device;
 use clap::{Args, Subcommand};
 use foresee_io::Dataset;
+use foresee_net::calibrate::Calibration;
 use foresee_net::checkpoint::read_meta;
 use foresee_net::data::{DataConfig, SessionData};
 use foresee_net::eval::{eval_frames, evaluate};
@@ -157,7 +158,7 @@ pub struct EvalSogmArgs {
     /// Expected preset (refuses a checkpoint of another one; sets the grid without checkpoint).
     #[arg(long)]
     pub preset: Option<String>,
-    /// Sessions, comma separated (default: all).
+    /// Sessions, comma separated (default: every annotated session).
     #[arg(long, value_delimiter = ',')]
     pub sessions: Vec<String>,
     /// Evaluate every N-th usable frame.
@@ -172,6 +173,15 @@ pub struct EvalSogmArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Also write `<checkpoint>/calibration.json`: for each future step, the threshold of
+    /// highest F1 of the network's dynamic channel on these frames, which the `DeepSOGM_cal`
+    /// navigation method maps onto the SRM's risk threshold (not in the paper; see
+    /// `foresee_net::calibrate`). Use validation sessions, not the ones you report on.
+    #[arg(long)]
+    pub calibrate: bool,
+    /// The SRM risk threshold the calibration maps each step's threshold onto.
+    #[arg(long, default_value_t = 0.4)]
+    pub calibrate_target: f32,
 }
 
 /// Runs a net command.
@@ -380,8 +390,24 @@ pub fn eval(c: EvalCommand) -> Result<()> {
         }
         None => (None, DataConfig::default(), NetConfig::preset(a.preset.as_deref().unwrap_or("cpu"))?),
     };
+    if a.calibrate && a.checkpoint.is_none() {
+        bail!("--calibrate needs --checkpoint: it calibrates the network's dynamic channel");
+    }
     let ds = Dataset::open(&a.root)?;
-    let names = if a.sessions.is_empty() { ds.sessions()? } else { a.sessions.clone() };
+    let names = if a.sessions.is_empty() {
+        let mut annotated = Vec::new();
+        for n in ds.sessions()? {
+            if !foresee_io::Session::list_stamped(&ds.session(&n)?.annotated_frames_dir(), "")?.is_empty() {
+                annotated.push(n);
+            }
+        }
+        if annotated.is_empty() {
+            bail!("no annotated session in {} (run `foresee annotate` first)", a.root.display());
+        }
+        annotated
+    } else {
+        a.sessions.clone()
+    };
     let mut sessions = Vec::new();
     for n in &names {
         let sd = SessionData::open(&ds, n)?;
@@ -400,15 +426,38 @@ pub fn eval(c: EvalCommand) -> Result<()> {
     let bar = crate::progress::bar(a.quiet || a.json, frames.len() as u64, "eval", "frames");
     let report = evaluate(model.as_ref(), &sessions, &frames, &data, &net, &mut || bar.inc(1))?;
     bar.finish_and_clear();
+    let calibration = match (&a.checkpoint, a.calibrate) {
+        (Some(dir), true) => {
+            let net_scores = report.methods.iter().find(|m| m.name == "SOGM-net").context("no network scores")?;
+            let c = Calibration::from_scores(
+                &report.times_s,
+                net_scores,
+                a.calibrate_target,
+                report.frames,
+                names.clone(),
+            )?;
+            let path = c.save(dir)?;
+            Some((c, path))
+        }
+        _ => None,
+    };
     if a.json {
         let summary: Vec<_> = report
             .methods
             .iter()
             .map(|m| serde_json::json!({"name": m.name, "standard": report.summary(m, false), "original": report.summary(m, true)}))
             .collect();
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"summary": summary, "report": report}))?);
+        let mut out = serde_json::json!({"summary": summary, "report": report});
+        if let Some((c, path)) = &calibration {
+            out["calibration"] = serde_json::json!({"path": path, "calibration": c});
+        }
+        println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         print!("{}", report.table());
+        if let Some((c, path)) = &calibration {
+            println!("\nPer-step thresholds of the dynamic channel (highest F1), written to {}:\n", path.display());
+            print!("{}", c.markdown());
+        }
     }
     Ok(())
 }

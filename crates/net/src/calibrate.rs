@@ -1,0 +1,303 @@
+//! Per-step decision thresholds of the network's dynamic channel (not in the paper).
+//!
+//! The SRM calls a cell risky where its dynamic probability exceeds τ_risk = 0.4 (paper eq. 3).
+//! A network trained on little data spreads its probability over the places a person may
+//! go, more and more with time: ours (2 CPU cores, 170 min) falls under 0.4 after about 1.1 s
+//! while it still ranks the cells well (AP 7 % at 2 s against 0.2 % for Static). Past that
+//! horizon the planner sees no dynamic risk at all.
+//!
+//! A [`Calibration`] holds, for each future step t, the threshold τ*_t at which the dynamic
+//! channel's F1 score on held-out frames is highest (the 100 thresholds of [`crate::metrics`]),
+//! and scales the step's probabilities by the gain `τ_risk / τ*_t` (clamped to 1). A cell is
+//! then risky for the SRM's fixed threshold exactly where `p > τ*_t`. It is written by
+//! `foresee eval sogm --calibrate` as `calibration.json` beside the checkpoint and used by the
+//! `DeepSOGM_cal` navigation method.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{NetError, Result};
+use crate::eval::MethodScores;
+
+/// Format version of `calibration.json`.
+pub const FORMAT: u32 = 1;
+
+/// The file name inside a training folder.
+pub const FILE: &str = "calibration.json";
+
+/// Classes of the network's SOGM output (`[T, 3, n, n]`); the dynamic one is the last.
+const CLASSES: usize = 3;
+const DYNAMIC: usize = 2;
+
+/// The per-step thresholds of one network.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    /// Format version ([`FORMAT`]).
+    pub format: u32,
+    /// The SRM threshold τ_risk the gains map τ*_t onto.
+    pub target: f32,
+    /// Time of each step, seconds.
+    pub times_s: Vec<f32>,
+    /// τ*_t: the F1-optimal threshold of each step (`target` where a step had no positive).
+    pub thresholds: Vec<f32>,
+    /// The F1 score at τ*_t.
+    pub f1: Vec<f64>,
+    /// Precision at τ*_t.
+    pub precision: Vec<f64>,
+    /// Recall at τ*_t.
+    pub recall: Vec<f64>,
+    /// Precision at `target` itself (what the uncalibrated SRM sees).
+    pub precision_at_target: Vec<f64>,
+    /// Recall at `target` itself.
+    pub recall_at_target: Vec<f64>,
+    /// Frames the scores were computed on.
+    pub frames: usize,
+    /// Their sessions.
+    pub sessions: Vec<String>,
+}
+
+/// The F1 score of a (precision, recall) pair (0 when both are 0).
+pub fn f1(precision: f64, recall: f64) -> f64 {
+    if precision + recall > 0.0 { 2.0 * precision * recall / (precision + recall) } else { 0.0 }
+}
+
+impl Calibration {
+    /// The calibration of `scores` (one method of a [`crate::eval::SogmReport`]): for each
+    /// step the threshold of highest F1 on its precision–recall curve (the highest threshold
+    /// among ties); a step without positives keeps `target` (gain 1).
+    pub fn from_scores(
+        times_s: &[f32],
+        scores: &MethodScores,
+        target: f32,
+        frames: usize,
+        sessions: Vec<String>,
+    ) -> Result<Calibration> {
+        if !(target > 0.0 && target <= 1.0) {
+            return Err(NetError::InvalidConfig {
+                field: "calibration.target",
+                reason: format!("{target} is not in (0, 1]"),
+            });
+        }
+        if scores.curves.len() != times_s.len() {
+            return Err(NetError::InvalidConfig {
+                field: "calibration.curves",
+                reason: format!("{} curves for {} steps", scores.curves.len(), times_s.len()),
+            });
+        }
+        let mut c = Calibration {
+            format: FORMAT,
+            target,
+            times_s: times_s.to_vec(),
+            thresholds: Vec::new(),
+            f1: Vec::new(),
+            precision: Vec::new(),
+            recall: Vec::new(),
+            precision_at_target: Vec::new(),
+            recall_at_target: Vec::new(),
+            frames,
+            sessions,
+        };
+        for curve in &scores.curves {
+            // curves run from the highest threshold down; `>` keeps the highest among ties
+            let mut best = (target, 0.0, f64::NAN, 0.0);
+            for &(th, p, r) in curve {
+                let f = f1(p, r);
+                if f > best.1 {
+                    best = (th, f, p, r);
+                }
+            }
+            let at = curve.iter().find(|c| c.0 <= target + 1e-6).map_or((f64::NAN, f64::NAN), |c| (c.1, c.2));
+            c.thresholds.push(best.0);
+            c.f1.push(best.1);
+            c.precision.push(best.2);
+            c.recall.push(best.3);
+            c.precision_at_target.push(at.0);
+            c.recall_at_target.push(at.1);
+        }
+        Ok(c)
+    }
+
+    /// The gain of each step, `target / τ*_t`.
+    pub fn gains(&self) -> Vec<f32> {
+        self.thresholds.iter().map(|&t| self.target / t).collect()
+    }
+
+    /// Scales the dynamic channel of a network output `future` (`[T, 3, n, n]` probabilities,
+    /// `plane = n·n`) step by step, clamped to 1. Steps beyond the calibration are left as
+    /// they are.
+    pub fn apply(&self, future: &mut [f32], plane: usize) {
+        for (t, g) in self.gains().into_iter().enumerate() {
+            let start = (t * CLASSES + DYNAMIC) * plane;
+            let Some(layer) = future.get_mut(start..start + plane) else { break };
+            layer.iter_mut().for_each(|p| *p = (*p * g).min(1.0));
+        }
+    }
+
+    /// Checks the values and that the calibration has `steps` steps.
+    pub fn validate(&self, path: &Path, steps: usize) -> Result<()> {
+        let bad = |reason: String| NetError::BadCalibration { path: path.to_path_buf(), reason };
+        if self.format != FORMAT {
+            return Err(bad(format!("format v{} (this build reads v{FORMAT})", self.format)));
+        }
+        if !(self.target > 0.0 && self.target <= 1.0) {
+            return Err(bad(format!("target {} is not in (0, 1]", self.target)));
+        }
+        if self.thresholds.len() != steps || self.times_s.len() != steps {
+            return Err(bad(format!(
+                "{} thresholds and {} times for a network of {steps} steps",
+                self.thresholds.len(),
+                self.times_s.len()
+            )));
+        }
+        if let Some((t, th)) = self.thresholds.iter().enumerate().find(|(_, th)| !(**th > 0.0 && **th <= 1.0)) {
+            return Err(bad(format!("threshold of step {t} is {th}, not in (0, 1]")));
+        }
+        Ok(())
+    }
+
+    /// Writes `dir/calibration.json` (temporary name, then rename); returns its path.
+    pub fn save(&self, dir: &Path) -> Result<PathBuf> {
+        let path = dir.join(FILE);
+        let text =
+            serde_json::to_string_pretty(self).map_err(|source| NetError::Metadata { path: path.clone(), source })?;
+        foresee_io::atomic::write_bytes_atomic(&path, text.as_bytes())
+            .map_err(|source| NetError::Io { path: path.clone(), source })?;
+        Ok(path)
+    }
+
+    /// Reads `dir/calibration.json` and checks it against a network of `steps` steps.
+    pub fn load(dir: &Path, steps: usize) -> Result<Calibration> {
+        let path = dir.join(FILE);
+        let text = std::fs::read_to_string(&path).map_err(|source| NetError::Io { path: path.clone(), source })?;
+        let c: Calibration =
+            serde_json::from_str(&text).map_err(|source| NetError::Metadata { path: path.clone(), source })?;
+        c.validate(&path, steps)?;
+        Ok(c)
+    }
+
+    /// A Markdown table: step, τ*, gain, precision/recall/F1 at τ* and at the target.
+    pub fn markdown(&self) -> String {
+        let pct = |v: f64| if v.is_finite() { format!("{:.1}", 100.0 * v) } else { "-".into() };
+        let mut s = format!(
+            "| t (s) | τ* | gain | P@τ* | R@τ* | F1@τ* | P@{0} | R@{0} |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            self.target
+        );
+        for (i, g) in self.gains().into_iter().enumerate() {
+            s += &format!(
+                "| {:.1} | {:.2} | {g:.2} | {} | {} | {} | {} | {} |\n",
+                self.times_s[i],
+                self.thresholds[i],
+                pct(self.precision[i]),
+                pct(self.recall[i]),
+                pct(self.f1[i]),
+                pct(self.precision_at_target[i]),
+                pct(self.recall_at_target[i])
+            );
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{N_THRESHOLDS, PrCounts, threshold};
+
+    fn scores_of(counts: &[PrCounts]) -> MethodScores {
+        MethodScores {
+            name: "net".into(),
+            ap: counts.iter().map(PrCounts::ap).collect(),
+            ap_original: counts.iter().map(PrCounts::ap_original).collect(),
+            mse: counts.iter().map(PrCounts::mse).collect(),
+            curves: counts.iter().map(PrCounts::curve).collect(),
+        }
+    }
+
+    /// A step whose positives all score 0.2 and negatives 0.05: every threshold from 0.05 to
+    /// just under 0.2 separates them perfectly; the highest, `threshold(80)` (1 − 0.8 in f32,
+    /// a hair under 0.2), is chosen, F1 = 1, and its gain makes the positives (and only them)
+    /// exceed 0.4. A second step with a
+    /// confident network keeps a threshold above 0.4 (a gain below 1); a third without
+    /// positives keeps the target.
+    #[test]
+    fn thresholds_separate_positives_and_gains_map_them_onto_the_target() {
+        let mut a = PrCounts::default();
+        a.add(&[0.2, 0.2, 0.05, 0.05, 0.05], &[1.0, 1.0, 0.0, 0.0, 0.0]);
+        let mut b = PrCounts::default();
+        b.add(&[0.9, 0.6], &[1.0, 0.0]);
+        let mut c = PrCounts::default();
+        c.add(&[0.3, 0.1], &[0.0, 0.0]);
+        let cal = Calibration::from_scores(&[0.1, 0.2, 0.3], &scores_of(&[a, b, c]), 0.4, 5, vec!["s".into()]).unwrap();
+        assert_eq!(cal.thresholds[0], threshold(80));
+        assert!((cal.thresholds[0] - 0.2).abs() < 1e-6, "{:?}", cal.thresholds);
+        assert_eq!((cal.f1[0], cal.precision[0], cal.recall[0]), (1.0, 1.0, 1.0));
+        assert!((cal.thresholds[1] - 0.89).abs() < 1e-6, "{:?}", cal.thresholds);
+        assert_eq!(cal.thresholds[2], 0.4);
+        assert_eq!(cal.gains()[2], 1.0);
+        // at 0.4 the first step detects nothing: recall 0
+        assert_eq!(cal.recall_at_target[0], 0.0);
+        // applied to a [3 steps, 3 classes, 1 × 5] output
+        let plane = 5;
+        let mut future = vec![0.0f32; 3 * 3 * plane];
+        future[2 * plane..3 * plane].copy_from_slice(&[0.2, 0.2, 0.05, 0.05, 0.05]);
+        future[(3 + 2) * plane..(3 + 2) * plane + 2].copy_from_slice(&[0.9, 0.6]);
+        future[0] = 0.7; // a permanent probability: untouched
+        cal.apply(&mut future, plane);
+        let risky: Vec<bool> = future[2 * plane..3 * plane].iter().map(|&p| p > 0.4).collect();
+        assert_eq!(risky, [true, true, false, false, false]);
+        assert!(future[(3 + 2) * plane] > 0.4 && future[(3 + 2) * plane + 1] < 0.4);
+        assert_eq!(future[0], 0.7);
+        assert!(future.iter().all(|&p| p <= 1.0));
+    }
+
+    /// The chosen threshold is the brute-force maximum of F1 over the 100 thresholds, on
+    /// random scores.
+    #[test]
+    fn threshold_is_the_brute_force_f1_maximum() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let probs: Vec<f32> = (0..2000).map(|_| rng.random::<f32>().powi(3)).collect();
+        let labels: Vec<f32> = probs.iter().map(|&p| f32::from(u8::from(rng.random::<f32>() < p))).collect();
+        let mut counts = PrCounts::default();
+        counts.add(&probs, &labels);
+        let cal = Calibration::from_scores(&[1.0], &scores_of(&[counts]), 0.4, 1, vec![]).unwrap();
+        let mut best = (0.0, 0.0f32);
+        for i in 0..N_THRESHOLDS {
+            let th = threshold(i);
+            let tp = probs.iter().zip(&labels).filter(|(p, l)| **p > th && **l > 0.01).count() as f64;
+            let pp = probs.iter().filter(|p| **p > th).count() as f64;
+            let pos = labels.iter().filter(|l| **l > 0.01).count() as f64;
+            let f = if pp > 0.0 { f1(tp / pp, tp / pos) } else { 0.0 };
+            if f > best.0 {
+                best = (f, th);
+            }
+        }
+        assert_eq!(cal.thresholds[0], best.1);
+        assert!((cal.f1[0] - best.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn save_load_round_trip_and_typed_errors() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("run");
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut a = PrCounts::default();
+        a.add(&[0.3, 0.1], &[1.0, 0.0]);
+        let cal = Calibration::from_scores(&[0.1], &scores_of(&[a]), 0.4, 2, vec!["s".into()]).unwrap();
+        cal.save(&dir).unwrap();
+        assert_eq!(Calibration::load(&dir, 1).unwrap(), cal);
+        let e = Calibration::load(&dir, 40).unwrap_err().to_string();
+        assert!(e.contains("calibration.json") && e.contains("40 steps"), "{e}");
+        let mut bad = cal.clone();
+        bad.thresholds[0] = 0.0;
+        bad.save(&dir).unwrap();
+        let e = Calibration::load(&dir, 1).unwrap_err().to_string();
+        assert!(e.contains("step 0"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        let e = Calibration::load(&dir, 1).unwrap_err().to_string();
+        assert!(e.contains("calibration.json"), "{e}");
+        assert!(Calibration::from_scores(&[0.1], &scores_of(&[PrCounts::default()]), 0.0, 0, vec![]).is_err());
+    }
+}
