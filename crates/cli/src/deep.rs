@@ -241,20 +241,15 @@ mod tests {
             frame.z.push(0.04 * i as f32);
         }
         frame.category = vec![foresee_core::SimCategory::Ground; frame.xy.len()];
-        let mut got = Vec::new();
-        for k in 0..7 {
+        // frame k at 0.1·k s, the sensor above the robot
+        let feed = |p: &mut NetPredictor, frame: &mut ObservedFrame, k: usize| {
             let stamp_s = 0.1 * k as f64;
             frame.stamp_s = stamp_s;
-            let input = PredictInput {
-                stamp_s,
-                robot_xy: robot,
-                robot_yaw_rad: 0.0,
-                sensor_xyz: [robot[0], robot[1], 0.58],
-                frame: &frame,
-                actors: &[],
-            };
-            got.push(p.predict(&input));
-        }
+            let sensor_xyz = [robot[0], robot[1], 0.58];
+            let input = PredictInput { stamp_s, robot_xy: robot, robot_yaw_rad: 0.0, sensor_xyz, frame, actors: &[] };
+            p.predict(&input)
+        };
+        let got: Vec<_> = (0..7).map(|k| feed(&mut p, &mut frame, k)).collect();
         let which: Vec<bool> = got.iter().map(Option::is_some).collect();
         assert_eq!(which, [false, false, true, false, true, false, true]);
         let sogm = got[2].as_ref().unwrap();
@@ -291,21 +286,7 @@ mod tests {
         let statics = StaticChannels::new(nav.prediction, raster);
         let model = cfg.init(&Device::flex()).unwrap();
         let mut q = NetPredictor::new(model, DataConfig::default(), statics, 2).with_calibration(Arc::new(cal));
-        let mut calibrated = None;
-        for k in 0..3 {
-            let stamp_s = 0.1 * k as f64;
-            frame.stamp_s = stamp_s;
-            let input = PredictInput {
-                stamp_s,
-                robot_xy: robot,
-                robot_yaw_rad: 0.0,
-                sensor_xyz: [robot[0], robot[1], 0.58],
-                frame: &frame,
-                actors: &[],
-            };
-            calibrated = q.predict(&input);
-        }
-        let c = calibrated.unwrap();
+        let c = (0..3).map(|k| feed(&mut q, &mut frame, k)).last().flatten().unwrap();
         for t in [0, 9] {
             assert_eq!(c.layer(t, SogmClass::Dynamic), sogm.layer(t, SogmClass::Dynamic), "step {t}");
         }
