@@ -154,31 +154,25 @@ pub struct DeepFactory {
     pub calibration_id: Option<String>,
 }
 
-/// A factory of [`NetPredictor`]s from a training folder. With `calibrated`, the folder's
-/// `calibration.json` (`foresee eval sogm --calibrate`) is loaded and checked here, and used
-/// by the runs of `DeepSOGM_cal`.
-pub fn factory(checkpoint: &Path, every: usize, calibrated: bool) -> Result<DeepFactory> {
+/// A factory of [`NetPredictor`]s from a training folder. With a `calibration` file (written
+/// by `foresee eval sogm --calibrate`), it is loaded and checked here, and used by the runs of
+/// `DeepSOGM_cal`.
+pub fn factory(checkpoint: &Path, every: usize, calibration: Option<&Path>) -> Result<DeepFactory> {
     let model = crate::cmd::net::load_model(checkpoint, None)?;
     let data = foresee_net::predict::data_config_of(checkpoint)?;
     let id = format!("{}:{}:every{every}", model.config.preset, weights_digest(checkpoint)?);
-    let calibration = if calibrated {
-        let c = Calibration::load(checkpoint, model.config.propagation.steps).with_context(|| {
-            format!(
-                "DeepSOGM_cal: run `foresee eval sogm <root> --checkpoint {} --calibrate` first",
-                checkpoint.display()
-            )
-        })?;
-        Some(Arc::new(c))
-    } else {
-        None
-    };
-    let calibration_id = match &calibration {
-        Some(_) => {
-            let path = checkpoint.join(foresee_net::calibrate::FILE);
-            let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
-            Some(format!("{:016x}", foresee_nav::experiment::fnv64(&bytes)))
+    let (calibration, calibration_id) = match calibration {
+        Some(path) => {
+            let c = Calibration::load(path, model.config.propagation.steps).with_context(|| {
+                format!(
+                    "DeepSOGM_cal: run `foresee eval sogm <root> --checkpoint {} --calibrate` first",
+                    checkpoint.display()
+                )
+            })?;
+            let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+            (Some(Arc::new(c)), Some(format!("{:016x}", foresee_nav::experiment::fnv64(&bytes))))
         }
-        None => None,
+        None => (None, None),
     };
     let model = Arc::new(model);
     let f = move |ctx: &RunContext<'_>| -> Result<Box<dyn Predictor>, NavError> {
@@ -279,6 +273,7 @@ mod tests {
             recall: vec![0.0; steps],
             precision_at_target: vec![0.0; steps],
             recall_at_target: vec![0.0; steps],
+            min_f1: 0.0,
             frames: 0,
             sessions: Vec::new(),
         };

@@ -189,6 +189,14 @@ fn train_resume_eval_predict() {
     assert_eq!(file["sessions"][0], val_s.as_str());
     let table = ok(&["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "8", "--calibrate"]);
     assert!(table.contains("| t (s) | τ* | gain |") && table.contains("calibration.json"), "{table}");
+    // elsewhere, and without the steps of low F1
+    let strict = dir.path().join("strict.json");
+    let s = strict.to_str().unwrap();
+    let cal = ["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "8", "--calibrate"];
+    ok(&[&cal[..], &["--calibrate-min-f1", "0.99", "--calibration-out", s, "--quiet"]].concat());
+    let file: serde_json::Value = serde_json::from_slice(&std::fs::read(&strict).unwrap()).unwrap();
+    assert_eq!(file["min_f1"], 0.99);
+    fails(&[&cal[..], &["--calibrate-min-f1", "2", "--calibration-out", s]].concat(), &["min_f1"]);
 
     // prediction: npy, png, gif
     let pred = dir.path().join("pred");

@@ -550,6 +550,9 @@ fn demo_quick_ends_with_the_report_resumes_and_feeds_export_and_deepsogm() {
             .output()
             .unwrap()
     };
+    let out = with(&[&args[..6], &["--calibration", "x.json"]].concat());
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("DeepSOGM_cal only"));
     let out = with(&cal);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--calibrate"), "{}", String::from_utf8_lossy(&out.stderr));

@@ -9,11 +9,12 @@
 //! A [`Calibration`] holds, for each future step t, the threshold τ*_t at which the dynamic
 //! channel's F1 score on held-out frames is highest (the 100 thresholds of [`crate::metrics`]),
 //! and scales the step's probabilities by the gain `τ_risk / τ*_t` (clamped to 1). A cell is
-//! then risky for the SRM's fixed threshold exactly where `p > τ*_t`. It is written by
+//! then risky for the SRM's fixed threshold exactly where `p > τ*_t`. Optionally the steps
+//! whose best F1 stays under a minimum are not used at all (gain 0). It is written by
 //! `foresee eval sogm --calibrate` as `calibration.json` beside the checkpoint and used by the
 //! `DeepSOGM_cal` navigation method.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
@@ -52,6 +53,10 @@ pub struct Calibration {
     pub precision_at_target: Vec<f64>,
     /// Recall at `target` itself.
     pub recall_at_target: Vec<f64>,
+    /// Steps whose F1 at τ*_t is below this get gain 0: their dynamic channel is not used
+    /// (the network is not trusted that far ahead). Default 0: every step is used.
+    #[serde(default)]
+    pub min_f1: f64,
     /// Frames the scores were computed on.
     pub frames: usize,
     /// Their sessions.
@@ -96,6 +101,7 @@ impl Calibration {
             recall: Vec::new(),
             precision_at_target: Vec::new(),
             recall_at_target: Vec::new(),
+            min_f1: 0.0,
             frames,
             sessions,
         };
@@ -119,9 +125,25 @@ impl Calibration {
         Ok(c)
     }
 
-    /// The gain of each step, `target / τ*_t`.
+    /// The gain of each step: `target / τ*_t`, or 0 where its F1 is below `min_f1`.
     pub fn gains(&self) -> Vec<f32> {
-        self.thresholds.iter().map(|&t| self.target / t).collect()
+        self.thresholds
+            .iter()
+            .zip(&self.f1)
+            .map(|(&t, &f)| if f < self.min_f1 { 0.0 } else { self.target / t })
+            .collect()
+    }
+
+    /// The same thresholds, using only the steps whose F1 reaches `min_f1`.
+    pub fn with_min_f1(mut self, min_f1: f64) -> Result<Calibration> {
+        if !(0.0..=1.0).contains(&min_f1) {
+            return Err(NetError::InvalidConfig {
+                field: "calibration.min_f1",
+                reason: format!("{min_f1} is not in [0, 1]"),
+            });
+        }
+        self.min_f1 = min_f1;
+        Ok(self)
     }
 
     /// Scales the dynamic channel of a network output `future` (`[T, 3, n, n]` probabilities,
@@ -144,10 +166,14 @@ impl Calibration {
         if !(self.target > 0.0 && self.target <= 1.0) {
             return Err(bad(format!("target {} is not in (0, 1]", self.target)));
         }
-        if self.thresholds.len() != steps || self.times_s.len() != steps {
+        if !(0.0..=1.0).contains(&self.min_f1) {
+            return Err(bad(format!("min_f1 {} is not in [0, 1]", self.min_f1)));
+        }
+        if self.thresholds.len() != steps || self.times_s.len() != steps || self.f1.len() != steps {
             return Err(bad(format!(
-                "{} thresholds and {} times for a network of {steps} steps",
+                "{} thresholds, {} F1 scores and {} times for a network of {steps} steps",
                 self.thresholds.len(),
+                self.f1.len(),
                 self.times_s.len()
             )));
         }
@@ -157,19 +183,19 @@ impl Calibration {
         Ok(())
     }
 
-    /// Writes `dir/calibration.json` (temporary name, then rename); returns its path.
-    pub fn save(&self, dir: &Path) -> Result<PathBuf> {
-        let path = dir.join(FILE);
+    /// Writes `path` (temporary name, then rename).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let path = path.to_path_buf();
         let text =
             serde_json::to_string_pretty(self).map_err(|source| NetError::Metadata { path: path.clone(), source })?;
         foresee_io::atomic::write_bytes_atomic(&path, text.as_bytes())
             .map_err(|source| NetError::Io { path: path.clone(), source })?;
-        Ok(path)
+        Ok(())
     }
 
-    /// Reads `dir/calibration.json` and checks it against a network of `steps` steps.
-    pub fn load(dir: &Path, steps: usize) -> Result<Calibration> {
-        let path = dir.join(FILE);
+    /// Reads `path` and checks it against a network of `steps` steps.
+    pub fn load(path: &Path, steps: usize) -> Result<Calibration> {
+        let path = path.to_path_buf();
         let text = std::fs::read_to_string(&path).map_err(|source| NetError::Io { path: path.clone(), source })?;
         let c: Calibration =
             serde_json::from_str(&text).map_err(|source| NetError::Metadata { path: path.clone(), source })?;
@@ -236,6 +262,11 @@ mod tests {
         assert!((cal.thresholds[1] - 0.89).abs() < 1e-6, "{:?}", cal.thresholds);
         assert_eq!(cal.thresholds[2], 0.4);
         assert_eq!(cal.gains()[2], 1.0);
+        // a minimum F1 drops the steps below it (the third has F1 0)
+        let strict = cal.clone().with_min_f1(0.5).unwrap();
+        assert_eq!(strict.gains()[..2], cal.gains()[..2]);
+        assert_eq!(strict.gains()[2], 0.0);
+        assert!(cal.clone().with_min_f1(1.5).is_err());
         // at 0.4 the first step detects nothing: recall 0
         assert_eq!(cal.recall_at_target[0], 0.0);
         // applied to a [3 steps, 3 classes, 1 × 5] output
@@ -286,17 +317,18 @@ mod tests {
         let mut a = PrCounts::default();
         a.add(&[0.3, 0.1], &[1.0, 0.0]);
         let cal = Calibration::from_scores(&[0.1], &scores_of(&[a]), 0.4, 2, vec!["s".into()]).unwrap();
-        cal.save(&dir).unwrap();
-        assert_eq!(Calibration::load(&dir, 1).unwrap(), cal);
-        let e = Calibration::load(&dir, 40).unwrap_err().to_string();
+        let path = dir.join(FILE);
+        cal.save(&path).unwrap();
+        assert_eq!(Calibration::load(&path, 1).unwrap(), cal);
+        let e = Calibration::load(&path, 40).unwrap_err().to_string();
         assert!(e.contains("calibration.json") && e.contains("40 steps"), "{e}");
         let mut bad = cal.clone();
         bad.thresholds[0] = 0.0;
-        bad.save(&dir).unwrap();
-        let e = Calibration::load(&dir, 1).unwrap_err().to_string();
+        bad.save(&path).unwrap();
+        let e = Calibration::load(&path, 1).unwrap_err().to_string();
         assert!(e.contains("step 0"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
-        let e = Calibration::load(&dir, 1).unwrap_err().to_string();
+        let e = Calibration::load(&path, 1).unwrap_err().to_string();
         assert!(e.contains("calibration.json"), "{e}");
         assert!(Calibration::from_scores(&[0.1], &scores_of(&[PrCounts::default()]), 0.0, 0, vec![]).is_err());
     }

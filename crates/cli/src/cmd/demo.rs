@@ -113,7 +113,7 @@ fn nav_comparison(dir: &Path, checkpoint: Option<&Path>, quiet: bool) -> Result<
     use foresee_nav::experiment::{ExperimentConfig, render_stored_trace, run_experiment_with, trace_path};
     let names: &[&str] = if checkpoint.is_some() { &["NoPreds", "DeepSOGM", "GtSOGM"] } else { &["NoPreds", "GtSOGM"] };
     let methods = names.iter().map(|m| m.parse()).collect::<Result<Vec<_>, _>>();
-    let factory = checkpoint.map(|c| crate::deep::factory(c, 2, false)).transpose()?;
+    let factory = checkpoint.map(|c| crate::deep::factory(c, 2, None)).transpose()?;
     let cfg = ExperimentConfig {
         methods: methods.map_err(anyhow::Error::msg)?,
         runs: 2,

@@ -61,6 +61,10 @@ pub struct ExperimentArgs {
     /// Training folder of the network for DeepSOGM (`foresee train --out DIR`).
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
+    /// The calibration of `DeepSOGM_cal` (default `<checkpoint>/calibration.json`, written by
+    /// `foresee eval sogm --checkpoint DIR --calibrate`).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
     /// DeepSOGM predicts every this many lidar frames (1: at 10 Hz; 2: at 5 Hz).
     #[arg(long, default_value_t = 2)]
     pub deep_every: usize,
@@ -129,8 +133,15 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
     let methods = parse_methods(&a.methods)?;
     let deep = methods.iter().any(|m| m.source == foresee_nav::Source::DeepSogm);
     let calibrated = methods.iter().any(|m| m.ablation == foresee_nav::config::Ablation::Calibrated);
+    if a.calibration.is_some() && !calibrated {
+        bail!("--calibration is used by DeepSOGM_cal only: add it to --methods");
+    }
     let factory = match (&a.checkpoint, deep) {
-        (Some(dir), true) => Some(crate::deep::factory(dir, a.deep_every, calibrated)?),
+        (Some(dir), true) => {
+            let calibration =
+                calibrated.then(|| a.calibration.clone().unwrap_or_else(|| dir.join(foresee_net::calibrate::FILE)));
+            Some(crate::deep::factory(dir, a.deep_every, calibration.as_deref())?)
+        }
         (None, true) => {
             bail!("DeepSOGM needs a trained network: add --checkpoint DIR (a `foresee train --out` folder)")
         }

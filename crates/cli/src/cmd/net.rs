@@ -182,6 +182,13 @@ pub struct EvalSogmArgs {
     /// The SRM risk threshold the calibration maps each step's threshold onto.
     #[arg(long, default_value_t = 0.4)]
     pub calibrate_target: f32,
+    /// Steps whose best F1 is below this are not used by `DeepSOGM_cal` (their dynamic risk
+    /// is dropped).
+    #[arg(long, default_value_t = 0.0)]
+    pub calibrate_min_f1: f64,
+    /// Where to write the calibration (default `<checkpoint>/calibration.json`).
+    #[arg(long)]
+    pub calibration_out: Option<PathBuf>,
 }
 
 /// Runs a net command.
@@ -435,8 +442,10 @@ pub fn eval(c: EvalCommand) -> Result<()> {
                 a.calibrate_target,
                 report.frames,
                 names.clone(),
-            )?;
-            let path = c.save(dir)?;
+            )?
+            .with_min_f1(a.calibrate_min_f1)?;
+            let path = a.calibration_out.clone().unwrap_or_else(|| dir.join(foresee_net::calibrate::FILE));
+            c.save(&path)?;
             Some((c, path))
         }
         _ => None,
