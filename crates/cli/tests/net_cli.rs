@@ -179,7 +179,8 @@ fn train_resume_eval_predict() {
     let file: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out_a.join("calibration.json")).unwrap()).unwrap();
     // the same calibration on stdout and in the file (f32 values printed as f64 on stdout)
-    assert_eq!(v["calibration"]["calibration"]["f1"], file["f1"]);
+    assert_eq!(v["calibration"]["calibration"]["score"], file["score"]);
+    assert_eq!(file["beta"], 1.0);
     let thresholds = file["thresholds"].as_array().unwrap();
     for (a, b) in thresholds.iter().zip(v["calibration"]["calibration"]["thresholds"].as_array().unwrap()) {
         assert!((a.as_f64().unwrap() - b.as_f64().unwrap()).abs() < 1e-6, "{a} {b}");
@@ -189,14 +190,16 @@ fn train_resume_eval_predict() {
     assert_eq!(file["sessions"][0], val_s.as_str());
     let table = ok(&["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "8", "--calibrate"]);
     assert!(table.contains("| t (s) | τ* | gain |") && table.contains("calibration.json"), "{table}");
-    // elsewhere, and without the steps of low F1
+    // elsewhere, with F0.5, and without the steps of low score
     let strict = dir.path().join("strict.json");
     let s = strict.to_str().unwrap();
     let cal = ["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "8", "--calibrate"];
-    ok(&[&cal[..], &["--calibrate-min-f1", "0.99", "--calibration-out", s, "--quiet"]].concat());
+    let strict_args = ["--calibrate-beta", "0.5", "--calibrate-min-score", "0.99", "--calibration-out", s, "--quiet"];
+    ok(&[&cal[..], &strict_args].concat());
     let file: serde_json::Value = serde_json::from_slice(&std::fs::read(&strict).unwrap()).unwrap();
-    assert_eq!(file["min_f1"], 0.99);
-    fails(&[&cal[..], &["--calibrate-min-f1", "2", "--calibration-out", s]].concat(), &["min_f1"]);
+    assert_eq!((file["min_score"].as_f64(), file["beta"].as_f64()), (Some(0.99), Some(0.5)));
+    fails(&[&cal[..], &["--calibrate-min-score", "2", "--calibration-out", s]].concat(), &["min_score"]);
+    fails(&[&cal[..], &["--calibrate-beta", "0", "--calibration-out", s]].concat(), &["beta"]);
 
     // prediction: npy, png, gif
     let pred = dir.path().join("pred");

@@ -213,7 +213,7 @@ pub enum Ablation {
     Horizon(u8),
     /// Not in the paper, DeepSOGM only: each step of the network's dynamic channel is scaled
     /// by the gain of the checkpoint's `calibration.json` (`foresee eval sogm --calibrate`),
-    /// so that the SRM's risk threshold falls at the step's F1-optimal threshold
+    /// so that the SRM's risk threshold falls at the step's F_β-optimal threshold
     /// (`DeepSOGM_cal`).
     Calibrated,
 }

@@ -7,10 +7,11 @@
 //! horizon the planner sees no dynamic risk at all.
 //!
 //! A [`Calibration`] holds, for each future step t, the threshold τ*_t at which the dynamic
-//! channel's F1 score on held-out frames is highest (the 100 thresholds of [`crate::metrics`]),
+//! channel's F_β score on held-out frames is highest (the 100 thresholds of [`crate::metrics`];
+//! β = 1 by default, F1; β < 1 favours precision, so fewer false alarms and less waiting),
 //! and scales the step's probabilities by the gain `τ_risk / τ*_t` (clamped to 1). A cell is
 //! then risky for the SRM's fixed threshold exactly where `p > τ*_t`. Optionally the steps
-//! whose best F1 stays under a minimum are not used at all (gain 0). It is written by
+//! whose best score stays under a minimum are not used at all (gain 0). It is written by
 //! `foresee eval sogm --calibrate` as `calibration.json` beside the checkpoint and used by the
 //! `DeepSOGM_cal` navigation method.
 
@@ -41,10 +42,13 @@ pub struct Calibration {
     pub target: f32,
     /// Time of each step, seconds.
     pub times_s: Vec<f32>,
-    /// τ*_t: the F1-optimal threshold of each step (`target` where a step had no positive).
+    /// β of the F_β score that chose the thresholds (1: F1).
+    #[serde(default = "one")]
+    pub beta: f64,
+    /// τ*_t: the F_β-optimal threshold of each step (`target` where a step had no positive).
     pub thresholds: Vec<f32>,
-    /// The F1 score at τ*_t.
-    pub f1: Vec<f64>,
+    /// The F_β score at τ*_t.
+    pub score: Vec<f64>,
     /// Precision at τ*_t.
     pub precision: Vec<f64>,
     /// Recall at τ*_t.
@@ -53,32 +57,42 @@ pub struct Calibration {
     pub precision_at_target: Vec<f64>,
     /// Recall at `target` itself.
     pub recall_at_target: Vec<f64>,
-    /// Steps whose F1 at τ*_t is below this get gain 0: their dynamic channel is not used
+    /// Steps whose F_β at τ*_t is below this get gain 0: their dynamic channel is not used
     /// (the network is not trusted that far ahead). Default 0: every step is used.
     #[serde(default)]
-    pub min_f1: f64,
+    pub min_score: f64,
     /// Frames the scores were computed on.
     pub frames: usize,
     /// Their sessions.
     pub sessions: Vec<String>,
 }
 
-/// The F1 score of a (precision, recall) pair (0 when both are 0).
-pub fn f1(precision: f64, recall: f64) -> f64 {
-    if precision + recall > 0.0 { 2.0 * precision * recall / (precision + recall) } else { 0.0 }
+fn one() -> f64 {
+    1.0
+}
+
+/// The F_β score of a (precision, recall) pair (0 when both are 0): β = 1 is F1.
+pub fn f_beta(beta: f64, precision: f64, recall: f64) -> f64 {
+    let b2 = beta * beta;
+    let d = b2 * precision + recall;
+    if d > 0.0 { (1.0 + b2) * precision * recall / d } else { 0.0 }
 }
 
 impl Calibration {
     /// The calibration of `scores` (one method of a [`crate::eval::SogmReport`]): for each
-    /// step the threshold of highest F1 on its precision–recall curve (the highest threshold
+    /// step the threshold of highest F_β on its precision–recall curve (the highest threshold
     /// among ties); a step without positives keeps `target` (gain 1).
     pub fn from_scores(
         times_s: &[f32],
         scores: &MethodScores,
         target: f32,
+        beta: f64,
         frames: usize,
         sessions: Vec<String>,
     ) -> Result<Calibration> {
+        if !(beta.is_finite() && beta > 0.0) {
+            return Err(NetError::InvalidConfig { field: "calibration.beta", reason: format!("{beta} is not > 0") });
+        }
         if !(target > 0.0 && target <= 1.0) {
             return Err(NetError::InvalidConfig {
                 field: "calibration.target",
@@ -94,14 +108,15 @@ impl Calibration {
         let mut c = Calibration {
             format: FORMAT,
             target,
+            beta,
             times_s: times_s.to_vec(),
             thresholds: Vec::new(),
-            f1: Vec::new(),
+            score: Vec::new(),
             precision: Vec::new(),
             recall: Vec::new(),
             precision_at_target: Vec::new(),
             recall_at_target: Vec::new(),
-            min_f1: 0.0,
+            min_score: 0.0,
             frames,
             sessions,
         };
@@ -109,14 +124,14 @@ impl Calibration {
             // curves run from the highest threshold down; `>` keeps the highest among ties
             let mut best = (target, 0.0, f64::NAN, 0.0);
             for &(th, p, r) in curve {
-                let f = f1(p, r);
+                let f = f_beta(beta, p, r);
                 if f > best.1 {
                     best = (th, f, p, r);
                 }
             }
             let at = curve.iter().find(|c| c.0 <= target + 1e-6).map_or((f64::NAN, f64::NAN), |c| (c.1, c.2));
             c.thresholds.push(best.0);
-            c.f1.push(best.1);
+            c.score.push(best.1);
             c.precision.push(best.2);
             c.recall.push(best.3);
             c.precision_at_target.push(at.0);
@@ -125,24 +140,24 @@ impl Calibration {
         Ok(c)
     }
 
-    /// The gain of each step: `target / τ*_t`, or 0 where its F1 is below `min_f1`.
+    /// The gain of each step: `target / τ*_t`, or 0 where its score is below `min_score`.
     pub fn gains(&self) -> Vec<f32> {
         self.thresholds
             .iter()
-            .zip(&self.f1)
-            .map(|(&t, &f)| if f < self.min_f1 { 0.0 } else { self.target / t })
+            .zip(&self.score)
+            .map(|(&t, &f)| if f < self.min_score { 0.0 } else { self.target / t })
             .collect()
     }
 
-    /// The same thresholds, using only the steps whose F1 reaches `min_f1`.
-    pub fn with_min_f1(mut self, min_f1: f64) -> Result<Calibration> {
-        if !(0.0..=1.0).contains(&min_f1) {
+    /// The same thresholds, using only the steps whose score reaches `min_score`.
+    pub fn with_min_score(mut self, min_score: f64) -> Result<Calibration> {
+        if !(0.0..=1.0).contains(&min_score) {
             return Err(NetError::InvalidConfig {
-                field: "calibration.min_f1",
-                reason: format!("{min_f1} is not in [0, 1]"),
+                field: "calibration.min_score",
+                reason: format!("{min_score} is not in [0, 1]"),
             });
         }
-        self.min_f1 = min_f1;
+        self.min_score = min_score;
         Ok(self)
     }
 
@@ -166,14 +181,17 @@ impl Calibration {
         if !(self.target > 0.0 && self.target <= 1.0) {
             return Err(bad(format!("target {} is not in (0, 1]", self.target)));
         }
-        if !(0.0..=1.0).contains(&self.min_f1) {
-            return Err(bad(format!("min_f1 {} is not in [0, 1]", self.min_f1)));
+        if !(0.0..=1.0).contains(&self.min_score) {
+            return Err(bad(format!("min_score {} is not in [0, 1]", self.min_score)));
         }
-        if self.thresholds.len() != steps || self.times_s.len() != steps || self.f1.len() != steps {
+        if !(self.beta.is_finite() && self.beta > 0.0) {
+            return Err(bad(format!("beta {} is not > 0", self.beta)));
+        }
+        if self.thresholds.len() != steps || self.times_s.len() != steps || self.score.len() != steps {
             return Err(bad(format!(
-                "{} thresholds, {} F1 scores and {} times for a network of {steps} steps",
+                "{} thresholds, {} scores and {} times for a network of {steps} steps",
                 self.thresholds.len(),
-                self.f1.len(),
+                self.score.len(),
                 self.times_s.len()
             )));
         }
@@ -203,12 +221,12 @@ impl Calibration {
         Ok(c)
     }
 
-    /// A Markdown table: step, τ*, gain, precision/recall/F1 at τ* and at the target.
+    /// A Markdown table: step, τ*, gain, precision/recall/F_β at τ* and at the target.
     pub fn markdown(&self) -> String {
         let pct = |v: f64| if v.is_finite() { format!("{:.1}", 100.0 * v) } else { "-".into() };
         let mut s = format!(
-            "| t (s) | τ* | gain | P@τ* | R@τ* | F1@τ* | P@{0} | R@{0} |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
-            self.target
+            "| t (s) | τ* | gain | P@τ* | R@τ* | F{1}@τ* | P@{0} | R@{0} |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            self.target, self.beta
         );
         for (i, g) in self.gains().into_iter().enumerate() {
             s += &format!(
@@ -217,7 +235,7 @@ impl Calibration {
                 self.thresholds[i],
                 pct(self.precision[i]),
                 pct(self.recall[i]),
-                pct(self.f1[i]),
+                pct(self.score[i]),
                 pct(self.precision_at_target[i]),
                 pct(self.recall_at_target[i])
             );
@@ -255,18 +273,19 @@ mod tests {
         b.add(&[0.9, 0.6], &[1.0, 0.0]);
         let mut c = PrCounts::default();
         c.add(&[0.3, 0.1], &[0.0, 0.0]);
-        let cal = Calibration::from_scores(&[0.1, 0.2, 0.3], &scores_of(&[a, b, c]), 0.4, 5, vec!["s".into()]).unwrap();
+        let cal =
+            Calibration::from_scores(&[0.1, 0.2, 0.3], &scores_of(&[a, b, c]), 0.4, 1.0, 5, vec!["s".into()]).unwrap();
         assert_eq!(cal.thresholds[0], threshold(80));
         assert!((cal.thresholds[0] - 0.2).abs() < 1e-6, "{:?}", cal.thresholds);
-        assert_eq!((cal.f1[0], cal.precision[0], cal.recall[0]), (1.0, 1.0, 1.0));
+        assert_eq!((cal.score[0], cal.precision[0], cal.recall[0]), (1.0, 1.0, 1.0));
         assert!((cal.thresholds[1] - 0.89).abs() < 1e-6, "{:?}", cal.thresholds);
         assert_eq!(cal.thresholds[2], 0.4);
         assert_eq!(cal.gains()[2], 1.0);
-        // a minimum F1 drops the steps below it (the third has F1 0)
-        let strict = cal.clone().with_min_f1(0.5).unwrap();
+        // a minimum score drops the steps below it (the third has F1 0)
+        let strict = cal.clone().with_min_score(0.5).unwrap();
         assert_eq!(strict.gains()[..2], cal.gains()[..2]);
         assert_eq!(strict.gains()[2], 0.0);
-        assert!(cal.clone().with_min_f1(1.5).is_err());
+        assert!(cal.clone().with_min_score(1.5).is_err());
         // at 0.4 the first step detects nothing: recall 0
         assert_eq!(cal.recall_at_target[0], 0.0);
         // applied to a [3 steps, 3 classes, 1 × 5] output
@@ -283,30 +302,38 @@ mod tests {
         assert!(future.iter().all(|&p| p <= 1.0));
     }
 
-    /// The chosen threshold is the brute-force maximum of F1 over the 100 thresholds, on
-    /// random scores.
+    /// The chosen threshold is the brute-force maximum of F_β over the 100 thresholds, on
+    /// random scores, for F1 and F0.5 (which chooses a higher threshold: fewer, surer cells).
     #[test]
-    fn threshold_is_the_brute_force_f1_maximum() {
+    fn threshold_is_the_brute_force_f_beta_maximum() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let probs: Vec<f32> = (0..2000).map(|_| rng.random::<f32>().powi(3)).collect();
         let labels: Vec<f32> = probs.iter().map(|&p| f32::from(u8::from(rng.random::<f32>() < p))).collect();
         let mut counts = PrCounts::default();
         counts.add(&probs, &labels);
-        let cal = Calibration::from_scores(&[1.0], &scores_of(&[counts]), 0.4, 1, vec![]).unwrap();
-        let mut best = (0.0, 0.0f32);
-        for i in 0..N_THRESHOLDS {
-            let th = threshold(i);
-            let tp = probs.iter().zip(&labels).filter(|(p, l)| **p > th && **l > 0.01).count() as f64;
-            let pp = probs.iter().filter(|p| **p > th).count() as f64;
-            let pos = labels.iter().filter(|l| **l > 0.01).count() as f64;
-            let f = if pp > 0.0 { f1(tp / pp, tp / pos) } else { 0.0 };
-            if f > best.0 {
-                best = (f, th);
+        let mut chosen = Vec::new();
+        for beta in [1.0, 0.5] {
+            let cal = Calibration::from_scores(&[1.0], &scores_of(std::slice::from_ref(&counts)), 0.4, beta, 1, vec![])
+                .unwrap();
+            let mut best = (0.0, 0.0f32);
+            for i in 0..N_THRESHOLDS {
+                let th = threshold(i);
+                let tp = probs.iter().zip(&labels).filter(|(p, l)| **p > th && **l > 0.01).count() as f64;
+                let pp = probs.iter().filter(|p| **p > th).count() as f64;
+                let pos = labels.iter().filter(|l| **l > 0.01).count() as f64;
+                let f = if pp > 0.0 { f_beta(beta, tp / pp, tp / pos) } else { 0.0 };
+                if f > best.0 {
+                    best = (f, th);
+                }
             }
+            assert_eq!(cal.thresholds[0], best.1, "β = {beta}");
+            assert!((cal.score[0] - best.0).abs() < 1e-12);
+            chosen.push(best.1);
         }
-        assert_eq!(cal.thresholds[0], best.1);
-        assert!((cal.f1[0] - best.0).abs() < 1e-12);
+        assert!(chosen[1] > chosen[0], "{chosen:?}");
+        assert!((f_beta(1.0, 0.5, 0.25) - 1.0 / 3.0).abs() < 1e-12);
+        assert!((f_beta(0.5, 0.5, 0.25) - 1.25 * 0.125 / 0.375).abs() < 1e-12);
     }
 
     #[test]
@@ -316,7 +343,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let mut a = PrCounts::default();
         a.add(&[0.3, 0.1], &[1.0, 0.0]);
-        let cal = Calibration::from_scores(&[0.1], &scores_of(&[a]), 0.4, 2, vec!["s".into()]).unwrap();
+        let cal = Calibration::from_scores(&[0.1], &scores_of(&[a]), 0.4, 1.0, 2, vec!["s".into()]).unwrap();
         let path = dir.join(FILE);
         cal.save(&path).unwrap();
         assert_eq!(Calibration::load(&path, 1).unwrap(), cal);
@@ -330,6 +357,6 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
         let e = Calibration::load(&path, 1).unwrap_err().to_string();
         assert!(e.contains("calibration.json"), "{e}");
-        assert!(Calibration::from_scores(&[0.1], &scores_of(&[PrCounts::default()]), 0.0, 0, vec![]).is_err());
+        assert!(Calibration::from_scores(&[0.1], &scores_of(&[PrCounts::default()]), 0.0, 1.0, 0, vec![]).is_err());
     }
 }

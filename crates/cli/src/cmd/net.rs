@@ -174,7 +174,7 @@ pub struct EvalSogmArgs {
     #[arg(long)]
     pub quiet: bool,
     /// Also write `<checkpoint>/calibration.json`: for each future step, the threshold of
-    /// highest F1 of the network's dynamic channel on these frames, which the `DeepSOGM_cal`
+    /// highest F_β (F1 by default) of the network's dynamic channel on these frames, which the `DeepSOGM_cal`
     /// navigation method maps onto the SRM's risk threshold (not in the paper; see
     /// `foresee_net::calibrate`). Use validation sessions, not the ones you report on.
     #[arg(long)]
@@ -182,10 +182,14 @@ pub struct EvalSogmArgs {
     /// The SRM risk threshold the calibration maps each step's threshold onto.
     #[arg(long, default_value_t = 0.4)]
     pub calibrate_target: f32,
-    /// Steps whose best F1 is below this are not used by `DeepSOGM_cal` (their dynamic risk
+    /// β of the F_β score the thresholds maximise: 1 is F1, below 1 favours precision
+    /// (fewer false alarms), above 1 recall.
+    #[arg(long, default_value_t = 1.0)]
+    pub calibrate_beta: f64,
+    /// Steps whose best F_β is below this are not used by `DeepSOGM_cal` (their dynamic risk
     /// is dropped).
     #[arg(long, default_value_t = 0.0)]
-    pub calibrate_min_f1: f64,
+    pub calibrate_min_score: f64,
     /// Where to write the calibration (default `<checkpoint>/calibration.json`).
     #[arg(long)]
     pub calibration_out: Option<PathBuf>,
@@ -440,10 +444,11 @@ pub fn eval(c: EvalCommand) -> Result<()> {
                 &report.times_s,
                 net_scores,
                 a.calibrate_target,
+                a.calibrate_beta,
                 report.frames,
                 names.clone(),
             )?
-            .with_min_f1(a.calibrate_min_f1)?;
+            .with_min_score(a.calibrate_min_score)?;
             let path = a.calibration_out.clone().unwrap_or_else(|| dir.join(foresee_net::calibrate::FILE));
             c.save(&path)?;
             Some((c, path))
@@ -464,7 +469,11 @@ pub fn eval(c: EvalCommand) -> Result<()> {
     } else {
         print!("{}", report.table());
         if let Some((c, path)) = &calibration {
-            println!("\nPer-step thresholds of the dynamic channel (highest F1), written to {}:\n", path.display());
+            println!(
+                "\nPer-step thresholds of the dynamic channel (highest F{}), written to {}:\n",
+                c.beta,
+                path.display()
+            );
             print!("{}", c.markdown());
         }
     }
