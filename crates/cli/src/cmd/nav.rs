@@ -31,7 +31,8 @@ pub struct ExperimentArgs {
     pub world: String,
     /// Methods, comma-separated: NoPreds, IgnoreDyn, LinSOGM, GtSOGM, DeepSOGM; add `_p1` or
     /// `_no_t` for the ablations (p = 1, no time diffusion), or `_hN` to keep only the first
-    /// N/10 s of the dynamic prediction (a diagnostic: `GtSOGM_h10`).
+    /// N/10 s of the dynamic prediction (a diagnostic: `GtSOGM_h10`); `DeepSOGM_cal` uses the
+    /// network with per-step thresholds (`--calibration`; not in the paper).
     #[arg(long, default_value = "nopreds,ignoredyn,linsogm,gtsogm")]
     pub methods: String,
     /// Runs per method.
