@@ -121,15 +121,17 @@ impl Calibration {
             sessions,
         };
         for curve in &scores.curves {
-            // curves run from the highest threshold down; `>` keeps the highest among ties
-            let mut best = (target, 0.0, f64::NAN, 0.0);
+            // precision 1 and recall 0 where nothing is predicted (the curves' convention)
+            let at = curve.iter().find(|c| c.0 <= target + 1e-6).map_or((1.0, 0.0), |c| (c.1, c.2));
+            // curves run from the highest threshold down; `>` keeps the highest among ties, and
+            // the target itself where no threshold scores above 0 (no positives)
+            let mut best = (target, 0.0, at.0, at.1);
             for &(th, p, r) in curve {
                 let f = f_beta(beta, p, r);
                 if f > best.1 {
                     best = (th, f, p, r);
                 }
             }
-            let at = curve.iter().find(|c| c.0 <= target + 1e-6).map_or((f64::NAN, f64::NAN), |c| (c.1, c.2));
             c.thresholds.push(best.0);
             c.score.push(best.1);
             c.precision.push(best.2);
@@ -281,6 +283,10 @@ mod tests {
         assert!((cal.thresholds[1] - 0.89).abs() < 1e-6, "{:?}", cal.thresholds);
         assert_eq!(cal.thresholds[2], 0.4);
         assert_eq!(cal.gains()[2], 1.0);
+        // every value is finite, so the file reads back (JSON has no NaN)
+        let tmp = tempfile::tempdir().unwrap();
+        cal.save(&tmp.path().join(FILE)).unwrap();
+        assert_eq!(Calibration::load(&tmp.path().join(FILE), 3).unwrap(), cal);
         // a minimum score drops the steps below it (the third has F1 0)
         let strict = cal.clone().with_min_score(0.5).unwrap();
         assert_eq!(strict.gains()[..2], cal.gains()[..2]);
