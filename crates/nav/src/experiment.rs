@@ -422,3 +422,28 @@ pub fn render_stored_trace(
     let world = cfg.load_world()?.instantiate_with(trace.seed, &cfg.resolved_nav().sim.flow)?;
     crate::replay::render_trace_gif(&trace, &world, out, opts)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The network's id is part of every DeepSOGM run's fingerprint; the calibration's only of
+    /// `DeepSOGM_cal`'s, so a new calibration re-runs nothing else.
+    #[test]
+    fn fingerprints_depend_on_what_defines_the_run() {
+        let cfg = ExperimentConfig { predictor_id: Some("net-a".into()), ..ExperimentConfig::default() };
+        let nav = cfg.resolved_nav();
+        let fp = |cfg: &ExperimentConfig, m: &str| fingerprint(cfg, &nav, m.parse().unwrap(), 1);
+        let recal = ExperimentConfig { calibration_id: Some("cal-b".into()), ..cfg.clone() };
+        let renet = ExperimentConfig { predictor_id: Some("net-b".into()), ..cfg.clone() };
+        for m in ["NoPreds", "GtSOGM", "DeepSOGM"] {
+            assert_eq!(fp(&cfg, m), fp(&recal, m), "{m}");
+        }
+        assert_ne!(fp(&cfg, "DeepSOGM_cal"), fp(&recal, "DeepSOGM_cal"));
+        assert_ne!(fp(&cfg, "DeepSOGM"), fp(&renet, "DeepSOGM"));
+        assert_ne!(fp(&cfg, "DeepSOGM_cal"), fp(&renet, "DeepSOGM_cal"));
+        assert_eq!(fp(&cfg, "GtSOGM"), fp(&renet, "GtSOGM"));
+        assert_ne!(fp(&cfg, "DeepSOGM"), fp(&cfg, "DeepSOGM_cal"));
+        assert_ne!(fingerprint(&cfg, &nav, "NoPreds".parse().unwrap(), 2), fp(&cfg, "NoPreds"));
+    }
+}
