@@ -163,13 +163,12 @@ pub fn factory(checkpoint: &Path, every: usize, calibration: Option<&Path>) -> R
     let id = format!("{}:{}:every{every}", model.config.preset, weights_digest(checkpoint)?);
     let (calibration, calibration_id) = match calibration {
         Some(path) => {
-            let c = Calibration::load(path, model.config.propagation.steps).with_context(|| {
+            let (c, bytes) = Calibration::load_with_bytes(path, model.config.propagation.steps).with_context(|| {
                 format!(
                     "DeepSOGM_cal: run `foresee eval sogm <root> --checkpoint {} --calibrate` first",
                     checkpoint.display()
                 )
             })?;
-            let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
             (Some(Arc::new(c)), Some(format!("{:016x}", foresee_nav::experiment::fnv64(&bytes))))
         }
         None => (None, None),

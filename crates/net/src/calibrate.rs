@@ -215,12 +215,17 @@ impl Calibration {
 
     /// Reads `path` and checks it against a network of `steps` steps.
     pub fn load(path: &Path, steps: usize) -> Result<Calibration> {
+        Ok(Self::load_with_bytes(path, steps)?.0)
+    }
+
+    /// [`Calibration::load`], also returning the file's bytes (to fingerprint what was read).
+    pub fn load_with_bytes(path: &Path, steps: usize) -> Result<(Calibration, Vec<u8>)> {
         let path = path.to_path_buf();
-        let text = std::fs::read_to_string(&path).map_err(|source| NetError::Io { path: path.clone(), source })?;
+        let bytes = std::fs::read(&path).map_err(|source| NetError::Io { path: path.clone(), source })?;
         let c: Calibration =
-            serde_json::from_str(&text).map_err(|source| NetError::Metadata { path: path.clone(), source })?;
+            serde_json::from_slice(&bytes).map_err(|source| NetError::Metadata { path: path.clone(), source })?;
         c.validate(&path, steps)?;
-        Ok(c)
+        Ok((c, bytes))
     }
 
     /// A Markdown table: step, τ*, gain, precision/recall/F_β at τ* and at the target.

@@ -112,13 +112,8 @@ fn index_roots(cfg: &TrainConfig, opts: &TrainOptions<'_>) -> DataResult<(Vec<Ro
         }
         let train: Vec<String> = if opts.sessions.is_empty() {
             let ds = foresee_io::Dataset::open(root)?;
-            let mut annotated = Vec::new();
-            for n in names.iter().filter(|n| !opts.val_sessions.contains(n)) {
-                let dir = ds.session(n)?.annotated_frames_dir();
-                if !foresee_io::Session::list_stamped(&dir, "")?.is_empty() {
-                    annotated.push(n.clone());
-                }
-            }
+            let annotated =
+                crate::data::annotated_sessions(&ds, names.iter().filter(|n| !opts.val_sessions.contains(n)))?;
             if annotated.is_empty() {
                 return Err(DataError::NoFrames {
                     what: root.display().to_string(),

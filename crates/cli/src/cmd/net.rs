@@ -406,12 +406,7 @@ pub fn eval(c: EvalCommand) -> Result<()> {
     }
     let ds = Dataset::open(&a.root)?;
     let names = if a.sessions.is_empty() {
-        let mut annotated = Vec::new();
-        for n in ds.sessions()? {
-            if !foresee_io::Session::list_stamped(&ds.session(&n)?.annotated_frames_dir(), "")?.is_empty() {
-                annotated.push(n);
-            }
-        }
+        let annotated = foresee_net::data::annotated_sessions(&ds, &ds.sessions()?)?;
         if annotated.is_empty() {
             bail!("no annotated session in {} (run `foresee annotate` first)", a.root.display());
         }

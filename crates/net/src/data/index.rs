@@ -32,6 +32,21 @@ pub struct RootIndex {
     pub frames: Vec<IndexedFrame>,
 }
 
+/// Those of `names` that have annotated frames in `dataset` (the default selection of
+/// `train` and `eval sogm`), in the given order.
+pub fn annotated_sessions<'a>(
+    dataset: &Dataset,
+    names: impl IntoIterator<Item = &'a String>,
+) -> DataResult<Vec<String>> {
+    let mut out = Vec::new();
+    for n in names {
+        if !foresee_io::Session::list_stamped(&dataset.session(n)?.annotated_frames_dir(), "")?.is_empty() {
+            out.push(n.clone());
+        }
+    }
+    Ok(out)
+}
+
 impl RootIndex {
     /// Indexes `root`: the sessions named in `only` (all when empty) minus those in `exclude`.
     /// Every selected session must be annotated; a session without any usable frame is an

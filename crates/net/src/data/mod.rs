@@ -15,6 +15,6 @@ pub mod sogm_gt;
 
 pub use error::{DataError, DataResult};
 pub use example::{AugmentConfig, DataConfig, Example, build_example, label_frames};
-pub use index::{IndexedFrame, RootIndex};
+pub use index::{IndexedFrame, RootIndex, annotated_sessions};
 pub use session::{MapFrame, MapSogmPoint, SessionData};
 pub use sogm_gt::{SogmGtConfig, SogmPoint, label_times, sogm_ground_truth};
