@@ -6,7 +6,7 @@ use std::io::{self, IsTerminal};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle, TermLike};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle, TermLike};
 
 /// Seconds between two progress lines when stderr is not a terminal.
 pub const LOG_EVERY_S: u64 = 30;
@@ -20,6 +20,16 @@ pub fn bar(quiet: bool, len: u64, message: &str, unit: &str) -> ProgressBar {
     }
     bar.set_message(message.to_string());
     bar
+}
+
+/// Like [`bar`], drawn in `multi` (one line per bar, for jobs that run side by side) when
+/// stderr is a terminal; as a log file every bar writes its own throttled lines anyway.
+pub fn bar_in(multi: Option<&MultiProgress>, quiet: bool, len: u64, message: &str, unit: &str) -> ProgressBar {
+    let b = bar(quiet, len, message, unit);
+    match multi {
+        Some(m) if !quiet && io::stderr().is_terminal() => m.add(b),
+        _ => b,
+    }
 }
 
 fn draw_target(quiet: bool, terminal: bool) -> ProgressDrawTarget {

@@ -1,7 +1,8 @@
 //! `foresee experiment lifelong --quick` end to end on two rows of one world: the data is
 //! recorded, mapped and annotated, each row trains and is evaluated, the table is written
 //! under the budget's name, a rerun reuses the rows, another evaluation stride re-evaluates
-//! without retraining, and another budget trains afresh.
+//! without retraining or on a world it lacks, another budget trains afresh, and rows trained
+//! side by side (`--jobs 2`) are the same as one by one.
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
@@ -79,6 +80,35 @@ fn lifelong_quick_two_rows_resume_and_budget() {
     assert!(text.contains("00_A1 exists (1 epochs), skipped"), "{text}");
     let json = std::fs::read_to_string(out.join("runs/1x2/00_A1/lifelong.json")).unwrap();
     assert!(json.contains("\"eval_every\": 7"), "{json}");
+
+    // A row evaluated on fewer worlds than this run validates on is evaluated again, on all.
+    let o = lifelong(&out, "A1,A+H", &["--eval-every", "7"]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("  A1: not evaluated on Hall before, re-evaluating"), "{text}");
+    assert!(text.contains("00_A1 exists (1 epochs), skipped"), "{text}");
+    let md = std::fs::read_to_string(out.join("table.md")).unwrap();
+    for name in ["A1", "A+H", "*LinSOGM*"] {
+        assert_eq!(row(&md, name).len(), 8, "{name}: two worlds, eight numbers: {md}");
+    }
+
+    // Two rows trained side by side give the same networks as one after the other.
+    let o = lifelong(&out, "A1,A12", &["--steps-per-epoch", "4", "--jobs", "2"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("2 at a time"));
+    std::fs::rename(out.join("runs/1x4"), out.join("runs/1x4_side_by_side")).unwrap();
+    lifelong(&out, "A1,A12", &["--steps-per-epoch", "4"]);
+    // (model.bpk holds burn's random parameter ids, so the losses, the validation and the
+    // scores are compared; the log's last column is the step's wall time.)
+    for r in ["00_A1", "01_A12"] {
+        let read = |b: &str, f: &str| std::fs::read_to_string(out.join(format!("runs/{b}/{r}/{f}"))).unwrap();
+        for f in ["lifelong.json", "val.csv"] {
+            assert_eq!(read("1x4", f), read("1x4_side_by_side", f), "{r}/{f}");
+        }
+        let losses = |b: &str| -> Vec<String> {
+            read(b, "log.csv").lines().map(|l| l.rsplit_once(',').unwrap().0.to_string()).collect()
+        };
+        assert_eq!(losses("1x4").len(), 1 + 4);
+        assert_eq!(losses("1x4"), losses("1x4_side_by_side"), "{r}");
+    }
 
     // An unknown row is a clear error.
     let o = Command::new(env!("CARGO_BIN_EXE_foresee"))

@@ -411,20 +411,29 @@ fn train_stage(root: &Path, crowds: &[String], dir: &Path, plan: &Plan, quiet: b
         val_frames: 8,
         ..TrainConfig::default()
     };
-    train_run(&cfg, vec![root.to_path_buf()], train, vec![val.clone()], dir, "training (cpu preset)", quiet)?;
+    let data = TrainData { roots: vec![root.to_path_buf()], sessions: train, val: vec![val.clone()] };
+    train_run(&cfg, data, dir, "training (cpu preset)", quiet, None)?;
     Ok(dir.to_path_buf())
 }
 
-/// Trains `cfg` on `sessions` of `roots` into `dir`, validated on `val`, with a progress bar:
-/// resumes a partial run, skips a finished one (its `train_state.json` at `cfg.epochs`).
+/// What one training reads: the dataset roots, its training sessions in them, and the
+/// validation sessions.
+#[derive(Clone, Debug)]
+pub(super) struct TrainData {
+    pub roots: Vec<PathBuf>,
+    pub sessions: Vec<String>,
+    pub val: Vec<String>,
+}
+
+/// Trains `cfg` on `data` into `dir`, with a progress bar (in `multi` when given): resumes a
+/// partial run, skips a finished one (its `train_state.json` at `cfg.epochs`).
 pub(super) fn train_run(
     cfg: &foresee_net::train_config::TrainConfig,
-    roots: Vec<PathBuf>,
-    sessions: Vec<String>,
-    val: Vec<String>,
+    data: TrainData,
     dir: &Path,
     label: &str,
     quiet: bool,
+    multi: Option<&indicatif::MultiProgress>,
 ) -> Result<()> {
     use foresee_net::train::{TrainEvent, TrainOptions, TrainOutcome, files};
     use foresee_net::train_config::TrainState;
@@ -438,15 +447,15 @@ pub(super) fn train_run(
     }
     let stop = std::sync::atomic::AtomicBool::new(false);
     let opts = TrainOptions {
-        roots,
-        val_sessions: val,
-        sessions,
+        roots: data.roots,
+        val_sessions: data.val,
+        sessions: data.sessions,
         out: dir.to_path_buf(),
         resume: state.is_some(),
         stop: &stop,
         device: foresee_net::ComputeDevice::Cpu,
     };
-    let bar = progress::bar(quiet, (epochs * steps) as u64, &format!("  {label}"), "steps");
+    let bar = progress::bar_in(multi, quiet, (epochs * steps) as u64, &format!("  {label}"), "steps");
     let t0 = Instant::now();
     let outcome = foresee_net::train::train(cfg, &opts, &mut |e| match e {
         TrainEvent::Ready { start_step, .. } => bar.set_position(start_step),
