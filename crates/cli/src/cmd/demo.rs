@@ -460,12 +460,14 @@ pub(super) fn train_run(
     let outcome = foresee_net::train::train(cfg, &opts, &mut |e| match e {
         TrainEvent::Ready { start_step, .. } => bar.set_position(start_step),
         TrainEvent::Step(r) => {
-            bar.set_message(format!("loss {:.4}", r.loss));
+            bar.set_message(format!("  {label}: loss {:.4}", r.loss));
             bar.inc(1);
         }
-        TrainEvent::Validation(v) => {
-            progress::note(&bar, quiet, format!("  epoch {}: validation AP Total {:.2} %", v.epoch, 100.0 * v.ap_total))
-        }
+        TrainEvent::Validation(v) => progress::note(
+            &bar,
+            quiet,
+            format!("  {label}, epoch {}: validation AP Total {:.2} %", v.epoch, 100.0 * v.ap_total),
+        ),
         TrainEvent::Checkpoint(_) => {}
     });
     bar.finish_and_clear();
