@@ -90,6 +90,11 @@ fn lifelong_quick_two_rows_resume_and_budget() {
     for name in ["A1", "A+H", "*LinSOGM*"] {
         assert_eq!(row(&md, name).len(), 8, "{name}: two worlds, eight numbers: {md}");
     }
+    // Once the Hall's data is there, every table is evaluated on it too, whatever the rows.
+    let o = lifelong(&out, "A12", &["--eval-every", "7"]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("  A12: evaluated every 20 frames before, re-evaluating"), "{text}");
+    assert_eq!(row(&std::fs::read_to_string(out.join("table.md")).unwrap(), "A12").len(), 8);
 
     // Two rows trained side by side give the same networks as one after the other.
     let o = lifelong(&out, "A1,A12", &["--steps-per-epoch", "4", "--jobs", "2"]);

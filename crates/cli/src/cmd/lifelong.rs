@@ -385,7 +385,15 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
             Some(a.out.join("runs").join(f))
         }
     };
-    let needed: Vec<bool> = (0..srcs.len()).map(|k| table.iter().any(|(_, r)| r.take[k] > 0)).collect();
+    // The sources the rows train on, and every world with a validation session already
+    // under --out: the table has a column group for each world there is data for.
+    let needed: Vec<bool> = srcs
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            table.iter().any(|(_, r)| r.take[k] > 0) || (s.val_s.is_some() && a.out.join(s.world_dir()).is_dir())
+        })
+        .collect();
     println!("foresee experiment lifelong → {}", a.out.display());
     println!(
         "[1/3] data: {} sources (recorded, mapped and annotated; skipped when present)",
