@@ -67,7 +67,7 @@ pub struct LifelongArgs {
     #[arg(long, value_name = "EPOCHSxSTEPS")]
     pub continue_from: Option<String>,
     /// Train this many rows at the same time. Each row's network is the same as when trained
-    /// alone; on 2 cores two side by side gave about 1.8× the throughput of one (more memory).
+    /// alone; on 2 cores two side by side gave 1.6–2.0× the throughput of one (more memory).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=16))]
     pub jobs: u64,
 }
