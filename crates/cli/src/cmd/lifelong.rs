@@ -482,7 +482,9 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     // Training, `--jobs` rows at a time (each deterministic: the same bytes as one by one).
     let next = std::sync::atomic::AtomicUsize::new(0);
     let multi = indicatif::MultiProgress::new();
-    let trained: Vec<Result<()>> = std::thread::scope(|scope| {
+    // One slot per job, filled by the worker that trained it; a slot left empty means its
+    // worker panicked.
+    let trained: Vec<Option<Result<()>>> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..n_jobs.min(jobs.len()).max(1))
             .map(|_| {
                 scope.spawn(|| {
@@ -492,30 +494,24 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
                         let Some(job) = jobs.get(i) else { break };
                         println!("  {} ({} sessions)", job.row.name, job.data.sessions.len());
                         let label = format!("training {}", job.row.name);
-                        let r = train_run(&job.cfg, job.data.clone(), &job.dir, &label, a.quiet, Some(&multi));
-                        out.push((i, r));
+                        out.push((i, train_run(&job.cfg, job.data.clone(), &job.dir, &label, a.quiet, Some(&multi))));
                     }
                     out
                 })
             })
             .collect();
-        let mut all: Vec<(usize, Result<()>)> = Vec::new();
-        for w in workers {
-            match w.join() {
-                Ok(v) => all.extend(v),
-                Err(_) => all.push((usize::MAX, Err(anyhow::anyhow!("a training thread panicked")))),
-            }
+        let mut slots: Vec<Option<Result<()>>> = jobs.iter().map(|_| None).collect();
+        for (i, r) in workers.into_iter().filter_map(|w| w.join().ok()).flatten() {
+            slots[i] = Some(r);
         }
-        all.sort_by_key(|(i, _)| *i);
-        all.into_iter().map(|(_, r)| r).collect()
+        slots
     });
-    for (job, r) in jobs.iter().zip(&trained) {
-        if let Err(e) = r {
-            bail!("row {}: {e:#}", job.row.name);
+    for (job, r) in jobs.iter().zip(trained) {
+        match r {
+            Some(Ok(())) => {}
+            Some(Err(e)) => bail!("row {}: {e:#}", job.row.name),
+            None => bail!("row {}: its training thread panicked", job.row.name),
         }
-    }
-    if trained.len() != jobs.len() {
-        bail!("a training thread panicked");
     }
     for job in &jobs {
         let model = super::net::load_model(&job.dir, None)?;
