@@ -115,6 +115,24 @@ fn lifelong_quick_two_rows_resume_and_budget() {
         assert_eq!(losses("1x4"), losses("1x4_side_by_side"), "{r}");
     }
 
+    // Cut sessions: only the first 3 usable frames of each training session are sampled, in
+    // folders and tables of their own. The sampler state holds one potential per frame.
+    let o = lifelong(&out, "A1,A12", &["--session-frames", "3", "--jobs", "2"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("on the first 3 usable frames of each session"));
+    for (r, n) in [("00_A1", 3), ("01_A12", 6)] {
+        let state = std::fs::read_to_string(out.join(format!("runs/1x2_f3/{r}/train_state.json"))).unwrap();
+        let state: serde_json::Value = serde_json::from_str(&state).unwrap();
+        let pots = state["sampler"]["potentials"].as_array().unwrap();
+        let frames: usize = pots.iter().flat_map(|p| p.as_array().unwrap()).map(|c| c.as_array().unwrap().len()).sum();
+        assert_eq!(frames, n, "{r}: {state}");
+        let cfg = std::fs::read_to_string(out.join(format!("runs/1x2_f3/{r}/train_config.toml"))).unwrap();
+        assert!(cfg.contains("session_frames = 3"), "{cfg}");
+    }
+    let md = std::fs::read_to_string(out.join("table_1x2_f3.md")).unwrap();
+    assert!(md.contains("only the first 3 usable frames"), "{md}");
+    assert_eq!(row(&md, "A12").len(), 8);
+    assert_ne!(md, std::fs::read_to_string(out.join("table_1x2.md")).unwrap());
+
     // An unknown row is a clear error.
     let o = Command::new(env!("CARGO_BIN_EXE_foresee"))
         .args(["experiment", "lifelong", "--quick", "--rows", "A9", "--out"])

@@ -21,11 +21,16 @@ pub struct SamplerConfig {
     /// Share of each dataset root, in the order of the roots; empty = equal shares (ref §4.4:
     /// real/sim 0.7/0.3). Normalised. Default empty.
     pub shares: Vec<f64>,
+    /// Draw only from the first n usable frames of each training session: a smaller dataset,
+    /// seen more often (the lifelong study's data-limited regime). None: every frame. Default
+    /// None.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub session_frames: Option<usize>,
 }
 
 impl Default for SamplerConfig {
     fn default() -> Self {
-        Self { dynamic_ratio: 10.0, shares: Vec::new() }
+        Self { dynamic_ratio: 10.0, shares: Vec::new(), session_frames: None }
     }
 }
 
@@ -184,7 +189,7 @@ mod tests {
         // root 0: 20 frames, 5 dynamic; root 1: 10 frames, 2 dynamic
         let r0: Vec<bool> = (0..20).map(|i| i % 4 == 0).collect();
         let r1: Vec<bool> = (0..10).map(|i| i % 5 == 0).collect();
-        let cfg = SamplerConfig { dynamic_ratio: 10.0, shares: vec![0.7, 0.3] };
+        let cfg = SamplerConfig { dynamic_ratio: 10.0, shares: vec![0.7, 0.3], ..SamplerConfig::default() };
         let mut s = Sampler::new(&cfg, &[r0.clone(), r1.clone()], 3).unwrap();
         let n = 22_000;
         let (mut root0, mut dynamic) = (0usize, 0usize);
@@ -207,7 +212,7 @@ mod tests {
         let (lo, hi) = (dyn_counts.iter().min().unwrap(), dyn_counts.iter().max().unwrap());
         assert!(hi - lo <= 1, "{dyn_counts:?}");
         // code ratio 20:1
-        let cfg = SamplerConfig { dynamic_ratio: 20.0, shares: vec![] };
+        let cfg = SamplerConfig { dynamic_ratio: 20.0, ..SamplerConfig::default() };
         let mut s = Sampler::new(&cfg, std::slice::from_ref(&r0), 3).unwrap();
         let d = (0..21_000).filter(|_| r0[s.draw().frame]).count() as f64 / 21_000.0;
         assert!((d - 20.0 / 21.0).abs() < 0.01, "{d}");

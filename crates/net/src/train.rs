@@ -125,7 +125,11 @@ fn index_roots(cfg: &TrainConfig, opts: &TrainOptions<'_>) -> DataResult<(Vec<Ro
             opts.sessions.iter().filter(|n| names.contains(n)).cloned().collect()
         };
         if !train.is_empty() || opts.sessions.is_empty() {
-            roots.push(RootIndex::build(root.clone(), &train, &opts.val_sessions, &cfg.data, &cfg.net)?);
+            let mut r = RootIndex::build(root.clone(), &train, &opts.val_sessions, &cfg.data, &cfg.net)?;
+            if let Some(n) = cfg.sampler.session_frames {
+                r.keep_first_frames(n);
+            }
+            roots.push(r);
         }
     }
     for t in &opts.sessions {

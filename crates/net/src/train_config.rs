@@ -83,6 +83,9 @@ impl TrainConfig {
                 return Err(DataError::Option { field, reason: "must be ≥ 1".into() });
             }
         }
+        if self.sampler.session_frames == Some(0) {
+            return Err(DataError::Option { field: "sampler.session_frames", reason: "must be ≥ 1".into() });
+        }
         Ok(())
     }
 
@@ -109,4 +112,25 @@ pub struct TrainState {
     pub global_step: u64,
     /// The sampler state for the next batch.
     pub sampler: SamplerState,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn session_frames_round_trips_and_zero_is_refused() {
+        let path = std::path::Path::new("train_config.toml");
+        let plain = TrainConfig::default().to_toml();
+        assert!(!plain.contains("session_frames"), "unset stays out of the file: {plain}");
+        let mut cfg = TrainConfig::default();
+        cfg.sampler.session_frames = Some(150);
+        let back = TrainConfig::from_toml(&cfg.to_toml(), path).unwrap();
+        assert_eq!(back.sampler.session_frames, Some(150));
+        assert_eq!(TrainConfig::from_toml(&plain, path).unwrap().sampler.session_frames, None);
+        assert!(back.validate().is_ok());
+        cfg.sampler.session_frames = Some(0);
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.contains("session_frames"), "{e}");
+    }
 }

@@ -70,6 +70,11 @@ pub struct LifelongArgs {
     /// alone; on 2 cores two side by side gave 1.6–2.0× the throughput of one (more memory).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=16))]
     pub jobs: u64,
+    /// Train on only the first N usable frames of each training session (N / 10 seconds of
+    /// it): the data-limited regime, where a small training set is seen many times within the
+    /// budget. Its rows and tables are kept apart (`runs/EPOCHSxSTEPS_fN`, `table_…_fN`).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub session_frames: Option<u64>,
 }
 
 /// Parses a budget folder name `EPOCHSxSTEPS`.
@@ -321,10 +326,15 @@ fn scores(report: &SogmReport, method: &str) -> Option<Scores> {
 fn markdown(results: &[RowResult], worlds: &[String], cfg: &TrainConfig) -> String {
     let mut md = format!(
         "Lifelong learning (paper Table IV, in our simulator): the `cpu` network trained {} × {} steps \
-         (same seed) on each set of sessions, AP (%) of the dynamic channel on the held-out session of each \
+         (same seed) on each set of sessions{}, AP (%) of the dynamic channel on the held-out session of each \
          world. A = Atrium (Flow2), H = Hall (Flow2), S = Atrium with a denser, faster crowd mixed in at the \
          given share of the sampled frames.\n\n| Training data | Sessions |",
-        cfg.epochs, cfg.steps_per_epoch
+        cfg.epochs,
+        cfg.steps_per_epoch,
+        match cfg.sampler.session_frames {
+            Some(n) => format!(" (only the first {n} usable frames of each training session)"),
+            None => String::new(),
+        }
     );
     for w in worlds {
         md += &format!(" {w} AP@1s | AP@2s | AP@3s | Total |");
@@ -356,7 +366,7 @@ fn markdown(results: &[RowResult], worlds: &[String], cfg: &TrainConfig) -> Stri
 pub fn run(c: ExperimentCommand) -> Result<()> {
     let ExperimentCommand::Lifelong(a) = c;
     let quick = a.quick;
-    let cfg = TrainConfig {
+    let mut cfg = TrainConfig {
         epochs: a.epochs.unwrap_or(if quick { 1 } else { 12 }),
         steps_per_epoch: a.steps_per_epoch.unwrap_or(if quick { 2 } else { 50 }),
         batch_points: 20_000,
@@ -365,6 +375,9 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         val_frames: 4,
         ..TrainConfig::default()
     };
+    cfg.sampler.session_frames = a.session_frames.map(|n| usize::try_from(n).unwrap_or(usize::MAX));
+    // Rows trained on cut sessions have folders and tables of their own.
+    let suffix = a.session_frames.map(|n| format!("_f{n}")).unwrap_or_default();
     let every = a.eval_every.unwrap_or(if quick { 20 } else { DEFAULT_EVAL_EVERY });
     let srcs = sources(quick);
     let counts: Vec<usize> = srcs.iter().map(|s| s.crowd_s.len()).collect();
@@ -382,7 +395,7 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
                     cfg.epochs
                 );
             }
-            Some(a.out.join("runs").join(f))
+            Some(a.out.join("runs").join(format!("{f}{suffix}")))
         }
     };
     // The sources the rows train on, and every world with a validation session already
@@ -420,14 +433,18 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     }
     let worlds: Vec<String> = val.iter().map(|(w, _)| w.clone()).collect();
     // One folder per training budget: a row trained with another budget is not reused.
-    let budget = format!("{}x{}", cfg.epochs, cfg.steps_per_epoch);
+    let budget = format!("{}x{}{suffix}", cfg.epochs, cfg.steps_per_epoch);
     let runs = a.out.join("runs").join(&budget);
     let n_jobs = usize::try_from(a.jobs).unwrap_or(1);
     println!(
-        "[2/3] training {} networks ({} × {} steps each{})",
+        "[2/3] training {} networks ({} × {} steps each{}{})",
         table.len(),
         cfg.epochs,
         cfg.steps_per_epoch,
+        match cfg.sampler.session_frames {
+            Some(n) => format!(", on the first {n} usable frames of each session"),
+            None => String::new(),
+        },
         if n_jobs > 1 { format!(", {n_jobs} at a time") } else { String::new() }
     );
     // Rows with a result for this stride and every validation world are reused; the others
@@ -548,7 +565,12 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     let results: Vec<RowResult> = results.into_iter().flatten().collect();
     println!("[3/3] table");
     let md = markdown(&results, &worlds, &cfg);
-    let json = serde_json::json!({ "epochs": cfg.epochs, "steps_per_epoch": cfg.steps_per_epoch, "rows": results });
+    let json = serde_json::json!({
+        "epochs": cfg.epochs,
+        "steps_per_epoch": cfg.steps_per_epoch,
+        "session_frames": cfg.sampler.session_frames,
+        "rows": results
+    });
     // The latest table, and a copy named by its budget that later runs of other budgets keep.
     for name in ["table".to_string(), format!("table_{budget}")] {
         foresee_io::atomic::write_bytes_atomic(&a.out.join(format!("{name}.md")), md.as_bytes())?;

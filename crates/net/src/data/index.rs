@@ -105,6 +105,16 @@ impl RootIndex {
         Ok(out)
     }
 
+    /// Keeps only the first `n` usable frames of each session (in frame order).
+    pub fn keep_first_frames(&mut self, n: usize) {
+        let sessions = self.frames.iter().map(|f| f.session + 1).max().unwrap_or(0);
+        let mut seen = vec![0usize; sessions];
+        self.frames.retain(|f| {
+            seen[f.session] += 1;
+            seen[f.session] <= n
+        });
+    }
+
     /// Number of usable frames in the dynamic class.
     pub fn dynamic_count(&self) -> usize {
         self.frames.iter().filter(|f| f.dynamic).count()
@@ -125,6 +135,19 @@ pub fn reference_selection(flags: &[bool]) -> Vec<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn keep_first_frames_cuts_each_session() {
+        let frame = |session, frame| IndexedFrame { session, frame, dynamic: frame % 2 == 0 };
+        let mut r = RootIndex { root: PathBuf::new(), sessions: Vec::new(), frames: Vec::new() };
+        r.frames = (2..10).map(|f| frame(0, f)).chain((2..4).map(|f| frame(1, f))).collect();
+        r.keep_first_frames(3);
+        let kept: Vec<(usize, usize)> = r.frames.iter().map(|f| (f.session, f.frame)).collect();
+        assert_eq!(kept, [(0, 2), (0, 3), (0, 4), (1, 2), (1, 3)]);
+        assert_eq!(r.dynamic_count(), 3);
+        r.keep_first_frames(1);
+        assert_eq!(r.frames, [frame(0, 2), frame(1, 2)]);
+    }
 
     #[test]
     fn reference_selection_needs_long_runs() {
