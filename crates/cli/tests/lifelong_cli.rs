@@ -133,6 +133,16 @@ fn lifelong_quick_two_rows_resume_and_budget() {
     assert_eq!(row(&md, "A12").len(), 8);
     assert_ne!(md, std::fs::read_to_string(out.join("table_1x2.md")).unwrap());
 
+    // Another seed trains the row again, in a folder of its own, from other weights.
+    lifelong(&out, "A1", &["--seed", "2"]);
+    let cfg = std::fs::read_to_string(out.join("runs/1x2_s2/00_A1/train_config.toml")).unwrap();
+    assert!(cfg.contains("seed = 2") && cfg.contains("seed = 43"), "{cfg}");
+    let losses =
+        |b: &str| -> Vec<String> { log(b).lines().skip(1).map(|l| l.split(',').nth(2).unwrap().to_string()).collect() };
+    assert_eq!(losses("1x2_s2").len(), 2);
+    assert_ne!(losses("1x2_s2"), losses("1x2"));
+    assert!(std::fs::read_to_string(out.join("table_1x2_s2.md")).unwrap().contains("seed 2"));
+
     // An unknown row is a clear error.
     let o = Command::new(env!("CARGO_BIN_EXE_foresee"))
         .args(["experiment", "lifelong", "--quick", "--rows", "A9", "--out"])

@@ -75,6 +75,11 @@ pub struct LifelongArgs {
     /// budget. Its rows and tables are kept apart (`runs/EPOCHSxSTEPS_fN`, `table_…_fN`).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub session_frames: Option<u64>,
+    /// Training seed S: the sampler's, the augmentation's and the loss's seed S, the network's
+    /// initialisation seed 41 + S. The default, 1, is every earlier row; another seed trains
+    /// the same rows again, for their spread, into folders of its own (`…_sS`).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub seed: u64,
 }
 
 /// Parses a budget folder name `EPOCHSxSTEPS`.
@@ -326,11 +331,12 @@ fn scores(report: &SogmReport, method: &str) -> Option<Scores> {
 fn markdown(results: &[RowResult], worlds: &[String], cfg: &TrainConfig) -> String {
     let mut md = format!(
         "Lifelong learning (paper Table IV, in our simulator): the `cpu` network trained {} × {} steps \
-         (same seed) on each set of sessions{}, AP (%) of the dynamic channel on the held-out session of each \
+         (seed {}, the same for every row) on each set of sessions{}, AP (%) of the dynamic channel on the held-out session of each \
          world. A = Atrium (Flow2), H = Hall (Flow2), S = Atrium with a denser, faster crowd mixed in at the \
          given share of the sampled frames.\n\n| Training data | Sessions |",
         cfg.epochs,
         cfg.steps_per_epoch,
+        cfg.seed,
         match cfg.sampler.session_frames {
             Some(n) => format!(" (only the first {n} usable frames of each training session)"),
             None => String::new(),
@@ -376,8 +382,13 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         ..TrainConfig::default()
     };
     cfg.sampler.session_frames = a.session_frames.map(|n| usize::try_from(n).unwrap_or(usize::MAX));
-    // Rows trained on cut sessions have folders and tables of their own.
-    let suffix = a.session_frames.map(|n| format!("_f{n}")).unwrap_or_default();
+    cfg.seed = a.seed;
+    cfg.net.seed = 41 + a.seed;
+    // Rows trained on cut sessions or with another seed have folders and tables of their own.
+    let mut suffix = a.session_frames.map(|n| format!("_f{n}")).unwrap_or_default();
+    if a.seed != 1 {
+        suffix += &format!("_s{}", a.seed);
+    }
     let every = a.eval_every.unwrap_or(if quick { 20 } else { DEFAULT_EVAL_EVERY });
     let srcs = sources(quick);
     let counts: Vec<usize> = srcs.iter().map(|s| s.crowd_s.len()).collect();
@@ -569,6 +580,7 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         "epochs": cfg.epochs,
         "steps_per_epoch": cfg.steps_per_epoch,
         "session_frames": cfg.sampler.session_frames,
+        "seed": cfg.seed,
         "rows": results
     });
     // The latest table, and a copy named by its budget that later runs of other budgets keep.
