@@ -18,6 +18,20 @@ fn help_lists_commands() {
 }
 
 #[test]
+fn train_print_config_parses_back_and_names_optional_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = foresee().args(["train", "data", "--print-config", "--out"]).arg(dir.path()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let cfg = foresee_net::train_config::TrainConfig::from_toml(&text, std::path::Path::new("stdout")).unwrap();
+    assert_eq!(cfg.sampler.session_frames, None);
+    assert!(text.contains("# [sampler] session_frames = N"), "{text}");
+    let with = text.replace("[sampler]\n", "[sampler]\nsession_frames = 150\n");
+    let cfg = foresee_net::train_config::TrainConfig::from_toml(&with, std::path::Path::new("edited")).unwrap();
+    assert_eq!(cfg.sampler.session_frames, Some(150), "{with}");
+}
+
+#[test]
 fn dataset_stats_on_a_root_without_runs_fails_clearly() {
     let dir = tempfile::tempdir().unwrap();
     let out = foresee().args(["dataset", "stats"]).arg(dir.path()).output().unwrap();

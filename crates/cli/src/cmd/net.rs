@@ -278,6 +278,10 @@ pub fn train(a: TrainArgs) -> Result<()> {
     let cfg = resolve_config(&a)?;
     if a.print_config {
         print!("{}", cfg.to_toml());
+        if cfg.sampler.session_frames.is_none() {
+            // an unset option is left out of the TOML: name it, so that every field is listed
+            println!("# [sampler] session_frames = N: draw only the first N usable frames of each training session");
+        }
         return Ok(());
     }
     if a.resume && !a.out.join(files::STATE).exists() {
