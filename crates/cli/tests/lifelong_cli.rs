@@ -143,6 +143,31 @@ fn lifelong_quick_two_rows_resume_and_budget() {
     assert_ne!(losses("1x2_s2"), losses("1x2"));
     assert!(std::fs::read_to_string(out.join("table_1x2_s2.md")).unwrap().contains("seed 2"));
 
+    // Several seeds: each seed's rows (here both already trained: reused, and seed 1's
+    // re-evaluated at the default stride), and the table of their mean ± standard deviation,
+    // whose numbers are those of the two seeds' tables.
+    let o = lifelong(&out, "A1", &["--seed", "1,2"]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("seed 1\n") && text.contains("seed 2\n") && !text.contains(" steps in "), "{text}");
+    assert!(text.contains("table_1x2_seeds1-2.md"), "{text}");
+    let spread = std::fs::read_to_string(out.join("table_1x2_seeds1-2.md")).unwrap();
+    assert!(spread.contains("mean ± sample standard deviation") && spread.contains("(1, 2:"), "{spread}");
+    let table_json = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join(format!("{name}.json"))).unwrap()).unwrap()
+    };
+    let total = |name: &str| -> f64 { table_json(name)["rows"][0]["worlds"][0][1]["total"].as_f64().unwrap() };
+    let (t1, t2) = (total("table_1x2"), total("table_1x2_s2"));
+    let j = table_json("table_1x2_seeds1-2");
+    assert_eq!(j["seeds"], serde_json::json!([1, 2]));
+    let atrium = &j["rows"][0]["worlds"]["Atrium"];
+    assert_eq!(atrium["by_seed"]["1"]["total"].as_f64().unwrap(), t1);
+    assert_eq!(atrium["by_seed"]["2"]["total"].as_f64().unwrap(), t2);
+    let (m, sd) = (atrium["mean"]["total"].as_f64().unwrap(), atrium["std"]["total"].as_f64().unwrap());
+    assert!((m - (t1 + t2) / 2.0).abs() < 1e-9, "{atrium}");
+    assert!((sd - (t1 - t2).abs() / 2f64.sqrt()).abs() < 1e-9, "{atrium}");
+    assert!(spread.contains("| A1 | 1 | 2 |") && spread.contains(&format!("{m:.1} ± {sd:.1} |")), "{spread}");
+    assert!(spread.contains("| *GtSOGM* | - | - |"), "{spread}");
+
     // An unknown row is a clear error.
     let o = Command::new(env!("CARGO_BIN_EXE_foresee"))
         .args(["experiment", "lifelong", "--quick", "--rows", "A9", "--out"])
@@ -152,4 +177,13 @@ fn lifelong_quick_two_rows_resume_and_budget() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("A9") && err.contains("A+H+S20%"), "{err}");
+    // So is a seed given twice.
+    let o = Command::new(env!("CARGO_BIN_EXE_foresee"))
+        .args(["experiment", "lifelong", "--quick", "--rows", "A1", "--seed", "2,3,2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("seed 2 is given twice"), "{err}");
 }

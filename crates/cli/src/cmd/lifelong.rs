@@ -77,9 +77,18 @@ pub struct LifelongArgs {
     pub session_frames: Option<u64>,
     /// Training seed S: the sampler's, the augmentation's and the loss's seed S, the network's
     /// initialisation seed 41 + S. The default, 1, is every earlier row; another seed trains
-    /// the same rows again, for their spread, into folders of its own (`…_sS`).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-    pub seed: u64,
+    /// the same rows again, for their spread, into folders of its own (`…_sS`). Several
+    /// seeds, comma-separated (`1,2,3`), train every row once per seed, one seed after the
+    /// other, and add a table of each cell's mean ± standard deviation over the seeds
+    /// (`table_…_seeds1-2-3`).
+    #[arg(
+        long,
+        value_name = "S[,S…]",
+        value_delimiter = ',',
+        default_value = "1",
+        value_parser = clap::value_parser!(u64).range(1..=1_000_000)
+    )]
+    pub seed: Vec<u64>,
 }
 
 /// Parses a budget folder name `EPOCHSxSTEPS`.
@@ -315,6 +324,131 @@ struct RowResult {
     eval_every: usize,
 }
 
+impl Scores {
+    fn values(&self) -> [f64; 4] {
+        [self.ap_1s, self.ap_2s, self.ap_3s, self.total]
+    }
+}
+
+/// The seeds of `--seed`, each once (a repeated seed would train nothing new and count twice
+/// in the spread).
+fn unique_seeds(seeds: &[u64]) -> Result<Vec<u64>> {
+    let mut out: Vec<u64> = Vec::with_capacity(seeds.len());
+    for &s in seeds {
+        if out.contains(&s) {
+            bail!("--seed: seed {s} is given twice");
+        }
+        out.push(s);
+    }
+    if out.is_empty() {
+        bail!("--seed: give at least one seed");
+    }
+    Ok(out)
+}
+
+/// Mean and sample standard deviation (n − 1; 0 for one value) of each score over a list.
+fn mean_std(list: &[Scores]) -> ([f64; 4], [f64; 4]) {
+    let n = list.len() as f64;
+    let mut mean = [0.0; 4];
+    for s in list {
+        for (m, v) in mean.iter_mut().zip(s.values()) {
+            *m += v / n;
+        }
+    }
+    let mut std = [0.0; 4];
+    if list.len() > 1 {
+        for s in list {
+            for ((d, m), v) in std.iter_mut().zip(mean).zip(s.values()) {
+                *d += (v - m).powi(2) / (n - 1.0);
+            }
+        }
+        std = std.map(f64::sqrt);
+    }
+    (mean, std)
+}
+
+/// The table over seeds: per row and world, each score's mean ± standard deviation over the
+/// seeds that have it (Markdown), and the per-seed values with their mean and deviation
+/// (JSON). Rows keep the order of the first seed's table.
+fn spread_table(
+    per_seed: &[(u64, Vec<RowResult>)],
+    worlds: &[String],
+    cfg: &TrainConfig,
+) -> (String, serde_json::Value) {
+    let seeds: Vec<String> = per_seed.iter().map(|(s, _)| s.to_string()).collect();
+    let mut md = format!(
+        "Lifelong learning (paper Table IV, in our simulator), the spread over training seeds: the `cpu` network \
+         trained {} × {} steps on each set of sessions{}, once per seed ({}: sampler seed S, weight seed 41 + S), \
+         AP (%) of the dynamic channel on the held-out session of each world, mean ± sample standard deviation \
+         over the seeds. A = Atrium (Flow2), H = Hall (Flow2), S = Atrium with a denser, faster crowd mixed in at \
+         the given share of the sampled frames.\n\n| Training data | Sessions | Seeds |",
+        cfg.epochs,
+        cfg.steps_per_epoch,
+        match cfg.sampler.session_frames {
+            Some(n) => format!(" (only the first {n} usable frames of each training session)"),
+            None => String::new(),
+        },
+        seeds.join(", ")
+    );
+    for w in worlds {
+        md += &format!(" {w} AP@1s | AP@2s | AP@3s | Total |");
+    }
+    md += "\n|---|---:|---:|";
+    md += &"---:|".repeat(4 * worlds.len());
+    md += "\n";
+    let Some((_, first)) = per_seed.first() else { return (md, serde_json::json!({})) };
+    let mut rows_json = Vec::new();
+    for row in first {
+        let mut cells = String::new();
+        let mut worlds_json = serde_json::Map::new();
+        let mut n_seeds = 0;
+        for w in worlds {
+            let found: Vec<(u64, Scores)> = per_seed
+                .iter()
+                .filter_map(|(seed, rs)| {
+                    let r = rs.iter().find(|r| r.name == row.name)?;
+                    Some((*seed, r.worlds.iter().find(|(n, _)| n == w)?.1))
+                })
+                .collect();
+            n_seeds = n_seeds.max(found.len());
+            if found.is_empty() {
+                cells += " - | - | - | - |";
+                continue;
+            }
+            let list: Vec<Scores> = found.iter().map(|(_, s)| *s).collect();
+            let (mean, std) = mean_std(&list);
+            for (m, d) in mean.iter().zip(std) {
+                cells += &format!(" {m:.1} ± {d:.1} |");
+            }
+            let by_seed: serde_json::Map<String, serde_json::Value> =
+                found.iter().map(|(seed, s)| (seed.to_string(), serde_json::json!(s))).collect();
+            let keys = ["ap_1s", "ap_2s", "ap_3s", "total"];
+            let as_obj = |v: [f64; 4]| -> serde_json::Value {
+                keys.iter().zip(v).map(|(k, x)| ((*k).to_string(), serde_json::json!(x))).collect()
+            };
+            worlds_json
+                .insert(w.clone(), serde_json::json!({ "mean": as_obj(mean), "std": as_obj(std), "by_seed": by_seed }));
+        }
+        md += &format!("| {} | {} | {} |{cells}\n", row.name, row.sessions, n_seeds);
+        rows_json.push(serde_json::json!({ "name": row.name, "sessions": row.sessions, "worlds": worlds_json }));
+    }
+    // The baselines do not depend on the training: the first row's, as in every table.
+    if let Some(r) = first.first() {
+        for (name, list) in &r.baselines {
+            md += &format!("| *{name}* | - | - |{}\n", score_cells(list, worlds));
+        }
+    }
+    let json = serde_json::json!({
+        "epochs": cfg.epochs,
+        "steps_per_epoch": cfg.steps_per_epoch,
+        "session_frames": cfg.sampler.session_frames,
+        "seeds": per_seed.iter().map(|(s, _)| *s).collect::<Vec<_>>(),
+        "rows": rows_json,
+        "baselines": first.first().map(|r| serde_json::json!(r.baselines)),
+    });
+    (md, json)
+}
+
 /// The default `--eval-every` (outside `--quick`).
 const DEFAULT_EVAL_EVERY: usize = 10;
 
@@ -326,6 +460,17 @@ fn scores(report: &SogmReport, method: &str) -> Option<Scores> {
     let m = report.methods.iter().find(|m| m.name == method)?;
     let s = report.summary(m, false);
     Some(Scores { ap_1s: 100.0 * s.ap_1s, ap_2s: 100.0 * s.ap_2s, ap_3s: 100.0 * s.ap_3s, total: 100.0 * s.total })
+}
+
+/// The four table cells of each world (dashes where `list` lacks it).
+fn score_cells(list: &[(String, Scores)], worlds: &[String]) -> String {
+    worlds
+        .iter()
+        .map(|w| match list.iter().find(|(n, _)| n == w) {
+            Some((_, s)) => format!(" {:.1} | {:.1} | {:.1} | {:.1} |", s.ap_1s, s.ap_2s, s.ap_3s, s.total),
+            None => " - | - | - | - |".into(),
+        })
+        .collect()
 }
 
 fn markdown(results: &[RowResult], worlds: &[String], cfg: &TrainConfig) -> String {
@@ -348,15 +493,7 @@ fn markdown(results: &[RowResult], worlds: &[String], cfg: &TrainConfig) -> Stri
     md += "\n|---|---:|";
     md += &"---:|".repeat(4 * worlds.len());
     md += "\n";
-    let cells = |list: &[(String, Scores)]| -> String {
-        worlds
-            .iter()
-            .map(|w| match list.iter().find(|(n, _)| n == w) {
-                Some((_, s)) => format!(" {:.1} | {:.1} | {:.1} | {:.1} |", s.ap_1s, s.ap_2s, s.ap_3s, s.total),
-                None => " - | - | - | - |".into(),
-            })
-            .collect()
-    };
+    let cells = |list: &[(String, Scores)]| score_cells(list, worlds);
     for r in results {
         md += &format!("| {} | {} |{}\n", r.name, r.sessions, cells(&r.worlds));
     }
@@ -371,8 +508,9 @@ fn markdown(results: &[RowResult], worlds: &[String], cfg: &TrainConfig) -> Stri
 /// Runs the experiment.
 pub fn run(c: ExperimentCommand) -> Result<()> {
     let ExperimentCommand::Lifelong(a) = c;
+    let seeds = unique_seeds(&a.seed)?;
     let quick = a.quick;
-    let mut cfg = TrainConfig {
+    let mut base = TrainConfig {
         epochs: a.epochs.unwrap_or(if quick { 1 } else { 12 }),
         steps_per_epoch: a.steps_per_epoch.unwrap_or(if quick { 2 } else { 50 }),
         batch_points: 20_000,
@@ -381,34 +519,25 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         val_frames: 4,
         ..TrainConfig::default()
     };
-    cfg.sampler.session_frames = a.session_frames.map(|n| usize::try_from(n).unwrap_or(usize::MAX));
-    cfg.seed = a.seed;
-    cfg.net.seed = 41 + a.seed;
-    // Rows trained on cut sessions or with another seed have folders and tables of their own.
-    let mut suffix = a.session_frames.map(|n| format!("_f{n}")).unwrap_or_default();
-    if a.seed != 1 {
-        suffix += &format!("_s{}", a.seed);
-    }
+    base.sampler.session_frames = a.session_frames.map(|n| usize::try_from(n).unwrap_or(usize::MAX));
+    // Rows trained on cut sessions have folders and tables of their own.
+    let frames_suffix = a.session_frames.map(|n| format!("_f{n}")).unwrap_or_default();
     let every = a.eval_every.unwrap_or(if quick { 20 } else { DEFAULT_EVAL_EVERY });
     let srcs = sources(quick);
     let counts: Vec<usize> = srcs.iter().map(|s| s.crowd_s.len()).collect();
     let table = select_rows(rows(&counts), &a.rows)?;
-    let from = match &a.continue_from {
-        None => None,
-        Some(f) => {
-            let Some((e, st)) = parse_budget(f) else {
-                bail!("--continue-from {f:?}: expected EPOCHSxSTEPS, e.g. 25x150");
-            };
-            if st != cfg.steps_per_epoch || e > cfg.epochs {
-                bail!(
-                    "--continue-from {f}: needs the same steps per epoch ({}) and at most {} epochs",
-                    cfg.steps_per_epoch,
-                    cfg.epochs
-                );
-            }
-            Some(a.out.join("runs").join(format!("{f}{suffix}")))
+    if let Some(f) = &a.continue_from {
+        let Some((e, st)) = parse_budget(f) else {
+            bail!("--continue-from {f:?}: expected EPOCHSxSTEPS, e.g. 25x150");
+        };
+        if st != base.steps_per_epoch || e > base.epochs {
+            bail!(
+                "--continue-from {f}: needs the same steps per epoch ({}) and at most {} epochs",
+                base.steps_per_epoch,
+                base.epochs
+            );
         }
-    };
+    }
     // The sources the rows train on, and every world with a validation session already
     // under --out: the table has a column group for each world there is data for.
     let needed: Vec<bool> = srcs
@@ -443,6 +572,75 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         }
     }
     let worlds: Vec<String> = val.iter().map(|(w, _)| w.clone()).collect();
+    let setup = Setup { a: &a, table: &table, prepared: &prepared, val: &val, worlds: &worlds, every };
+    let mut per_seed: Vec<(u64, Vec<RowResult>)> = Vec::new();
+    for &seed in &seeds {
+        let mut cfg = base.clone();
+        cfg.seed = seed;
+        cfg.net.seed = 41 + seed;
+        // Rows trained with another seed than 1 have folders and tables of their own.
+        let suffix = if seed == 1 { frames_suffix.clone() } else { format!("{frames_suffix}_s{seed}") };
+        if seeds.len() > 1 {
+            println!("seed {seed}");
+        }
+        let results = train_and_score(&setup, &cfg, &suffix)?;
+        let budget = format!("{}x{}{suffix}", cfg.epochs, cfg.steps_per_epoch);
+        println!("[3/3] table");
+        let md = markdown(&results, &worlds, &cfg);
+        let json = serde_json::json!({
+            "epochs": cfg.epochs,
+            "steps_per_epoch": cfg.steps_per_epoch,
+            "session_frames": cfg.sampler.session_frames,
+            "seed": cfg.seed,
+            "rows": results
+        });
+        // The latest table, and a copy named by its budget that later runs of other budgets keep.
+        for name in ["table".to_string(), format!("table_{budget}")] {
+            foresee_io::atomic::write_bytes_atomic(&a.out.join(format!("{name}.md")), md.as_bytes())?;
+            write_json(&a.out.join(format!("{name}.json")), &json)?;
+        }
+        if seeds.len() > 1 {
+            println!("  seed {seed}: {}", a.out.join(format!("table_{budget}.md")).display());
+        } else if a.json {
+            println!("{}", serde_json::to_string_pretty(&json)?);
+        } else {
+            print!("{md}");
+        }
+        per_seed.push((seed, results));
+    }
+    if seeds.len() > 1 {
+        let list: Vec<String> = seeds.iter().map(u64::to_string).collect();
+        let name = format!("table_{}x{}{frames_suffix}_seeds{}", base.epochs, base.steps_per_epoch, list.join("-"));
+        let (md, json) = spread_table(&per_seed, &worlds, &base);
+        foresee_io::atomic::write_bytes_atomic(&a.out.join(format!("{name}.md")), md.as_bytes())?;
+        write_json(&a.out.join(format!("{name}.json")), &json)?;
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&json)?);
+        } else {
+            print!("{md}");
+        }
+        println!("table: {}", a.out.join(format!("{name}.md")).display());
+    } else {
+        println!("table: {}", a.out.join("table.md").display());
+    }
+    Ok(())
+}
+
+/// What every seed's rows share: the arguments, the rows, the data and the evaluation.
+struct Setup<'a> {
+    a: &'a LifelongArgs,
+    table: &'a [(usize, Row)],
+    prepared: &'a [Option<Prepared>],
+    val: &'a [(String, SessionData)],
+    worlds: &'a [String],
+    every: usize,
+}
+
+/// Trains (or reuses) and evaluates the rows of one seed's configuration `cfg`, whose
+/// folders are `runs/EPOCHSxSTEPS{suffix}`; returns the rows' results in table order.
+fn train_and_score(s: &Setup<'_>, cfg: &TrainConfig, suffix: &str) -> Result<Vec<RowResult>> {
+    let Setup { a, table, prepared, val, worlds, every } = *s;
+    let from = a.continue_from.as_ref().map(|f| a.out.join("runs").join(format!("{f}{suffix}")));
     // One folder per training budget: a row trained with another budget is not reused.
     let budget = format!("{}x{}{suffix}", cfg.epochs, cfg.steps_per_epoch);
     let runs = a.out.join("runs").join(&budget);
@@ -547,7 +745,7 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         let mut worlds_scores = Vec::new();
         let mut baselines: Vec<(String, Vec<(String, Scores)>)> =
             ["LinSOGM", "GtSOGM"].iter().map(|m| ((*m).to_string(), Vec::new())).collect();
-        for (w, sd) in &val {
+        for (w, sd) in val {
             let list = std::slice::from_ref(sd);
             let frames = eval_frames(list, &data, &model.config, every, 0);
             let bar =
@@ -573,28 +771,7 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         write_json(&job.dir.join("lifelong.json"), &serde_json::to_value(&r)?)?;
         results[job.slot] = Some(r);
     }
-    let results: Vec<RowResult> = results.into_iter().flatten().collect();
-    println!("[3/3] table");
-    let md = markdown(&results, &worlds, &cfg);
-    let json = serde_json::json!({
-        "epochs": cfg.epochs,
-        "steps_per_epoch": cfg.steps_per_epoch,
-        "session_frames": cfg.sampler.session_frames,
-        "seed": cfg.seed,
-        "rows": results
-    });
-    // The latest table, and a copy named by its budget that later runs of other budgets keep.
-    for name in ["table".to_string(), format!("table_{budget}")] {
-        foresee_io::atomic::write_bytes_atomic(&a.out.join(format!("{name}.md")), md.as_bytes())?;
-        write_json(&a.out.join(format!("{name}.json")), &json)?;
-    }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&json)?);
-    } else {
-        print!("{md}");
-    }
-    println!("table: {}", a.out.join("table.md").display());
-    Ok(())
+    Ok(results.into_iter().flatten().collect())
 }
 
 impl Source {
@@ -648,6 +825,38 @@ mod tests {
         assert_eq!(select_rows(all.clone(), &[]).unwrap(), all.iter().cloned().enumerate().collect::<Vec<_>>());
         let e = select_rows(all, &["A5".into()]).unwrap_err().to_string();
         assert!(e.contains("\"A5\"") && e.contains("A1234") && e.contains("A+H+S20%"), "{e}");
+    }
+
+    #[test]
+    fn spread_is_the_mean_and_sample_deviation_over_seeds() {
+        let sc = |v: [f64; 4]| Scores { ap_1s: v[0], ap_2s: v[1], ap_3s: v[2], total: v[3] };
+        let (mean, std) = mean_std(&[sc([1.0, 2.0, 3.0, 4.0]), sc([3.0, 4.0, 5.0, 8.0])]);
+        assert_eq!(mean, [2.0, 3.0, 4.0, 6.0]);
+        let r2 = 2f64.sqrt();
+        for (d, want) in std.iter().zip([r2, r2, r2, 2.0 * r2]) {
+            assert!((d - want).abs() < 1e-12, "{std:?}");
+        }
+        assert_eq!(mean_std(&[sc([1.0, 2.0, 3.0, 4.0])]).1, [0.0; 4], "one seed: no spread");
+        let row = |name: &str, s: Scores| RowResult {
+            name: name.into(),
+            sessions: 1,
+            worlds: vec![("Atrium".into(), s)],
+            baselines: vec![("LinSOGM".into(), vec![("Atrium".into(), sc([9.0; 4]))])],
+            eval_every: 10,
+        };
+        let per_seed = vec![
+            (1, vec![row("A1", sc([1.0, 2.0, 3.0, 4.0])), row("A12", sc([5.0; 4]))]),
+            (2, vec![row("A1", sc([3.0, 4.0, 5.0, 8.0]))]),
+        ];
+        let worlds = ["Atrium".to_string(), "Hall".to_string()];
+        let (md, json) = spread_table(&per_seed, &worlds, &TrainConfig::default());
+        assert!(md.contains("| A1 | 1 | 2 | 2.0 ± 1.4 | 3.0 ± 1.4 | 4.0 ± 1.4 | 6.0 ± 2.8 | - | - | - | - |"), "{md}");
+        assert!(md.contains("| A12 | 1 | 1 | 5.0 ± 0.0 |"), "a row of one seed only: {md}");
+        assert!(md.contains("| *LinSOGM* | - | - | 9.0 | 9.0 | 9.0 | 9.0 | - | - | - | - |"), "{md}");
+        assert_eq!(json["rows"][0]["worlds"]["Atrium"]["by_seed"]["2"]["total"], 8.0);
+        assert_eq!(json["rows"][0]["worlds"]["Atrium"]["mean"]["ap_2s"], 3.0);
+        assert_eq!(unique_seeds(&[3, 1, 2]).unwrap(), [3, 1, 2]);
+        assert!(unique_seeds(&[1, 2, 1]).unwrap_err().to_string().contains("seed 1 is given twice"));
     }
 
     #[test]
