@@ -2,7 +2,8 @@
 //! recorded, mapped and annotated, each row trains and is evaluated, the table is written
 //! under the budget's name, a rerun reuses the rows, another evaluation stride re-evaluates
 //! without retraining or on a world it lacks, another budget trains afresh, and rows trained
-//! side by side (`--jobs 2`) are the same as one by one.
+//! side by side (`--jobs 2`) are the same as one by one; cut sessions and other seeds get
+//! folders of their own, and several seeds give a mean ± std table of the seeds' scores.
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
