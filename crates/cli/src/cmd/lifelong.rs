@@ -328,6 +328,10 @@ impl Scores {
     fn values(&self) -> [f64; 4] {
         [self.ap_1s, self.ap_2s, self.ap_3s, self.total]
     }
+
+    fn from_values([ap_1s, ap_2s, ap_3s, total]: [f64; 4]) -> Self {
+        Self { ap_1s, ap_2s, ap_3s, total }
+    }
 }
 
 /// The seeds of `--seed`, each once (a repeated seed would train nothing new and count twice
@@ -422,12 +426,8 @@ fn spread_table(
             }
             let by_seed: serde_json::Map<String, serde_json::Value> =
                 found.iter().map(|(seed, s)| (seed.to_string(), serde_json::json!(s))).collect();
-            let keys = ["ap_1s", "ap_2s", "ap_3s", "total"];
-            let as_obj = |v: [f64; 4]| -> serde_json::Value {
-                keys.iter().zip(v).map(|(k, x)| ((*k).to_string(), serde_json::json!(x))).collect()
-            };
-            worlds_json
-                .insert(w.clone(), serde_json::json!({ "mean": as_obj(mean), "std": as_obj(std), "by_seed": by_seed }));
+            let (mean, std) = (Scores::from_values(mean), Scores::from_values(std));
+            worlds_json.insert(w.clone(), serde_json::json!({ "mean": mean, "std": std, "by_seed": by_seed }));
         }
         md += &format!("| {} | {} | {} |{cells}\n", row.name, row.sessions, n_seeds);
         rows_json.push(serde_json::json!({ "name": row.name, "sessions": row.sessions, "worlds": worlds_json }));
