@@ -29,6 +29,10 @@ fn train_print_config_parses_back_and_names_optional_fields() {
     let with = text.replace("[sampler]\n", "[sampler]\nsession_frames = 150\n");
     let cfg = foresee_net::train_config::TrainConfig::from_toml(&with, std::path::Path::new("edited")).unwrap();
     assert_eq!(cfg.sampler.session_frames, Some(150), "{with}");
+    assert!(text.contains("# [optim] ema_decay = D") && text.contains("warmup_steps = 0"), "{text}");
+    let with = text.replace("[optim]\n", "[optim]\nema_decay = 0.99\n");
+    let cfg = foresee_net::train_config::TrainConfig::from_toml(&with, std::path::Path::new("edited")).unwrap();
+    assert_eq!(cfg.optim.ema_decay, Some(0.99), "{with}");
 }
 
 #[test]

@@ -169,6 +169,19 @@ fn lifelong_quick_two_rows_resume_and_budget() {
     assert!(spread.contains("| A1 | 1 | 2 |") && spread.contains(&format!("{m:.1} ± {sd:.1} |")), "{spread}");
     assert!(spread.contains("| *GtSOGM* | - | - |"), "{spread}");
 
+    // The steady recipe trains the row again in a folder of its own: its model is the weight
+    // average (the trained weights beside it), its rate warms up, its table says so.
+    lifelong(&out, "A1", &["--recipe", "steady"]);
+    let dir_s = out.join("runs/1x2_steady/00_A1");
+    assert!(dir_s.join("model_train.bpk").is_file() && dir_s.join("model.bpk").is_file());
+    let cfg = std::fs::read_to_string(dir_s.join("train_config.toml")).unwrap();
+    assert!(cfg.contains("warmup_steps = 300") && cfg.contains("ema_decay = 0.995"), "{cfg}");
+    let lr0: f64 = log("1x2_steady").lines().nth(1).unwrap().split(',').nth(6).unwrap().parse().unwrap();
+    assert!((lr0 - 0.01 / 300.0).abs() < 1e-12, "{lr0}");
+    let md = std::fs::read_to_string(out.join("table_1x2_steady.md")).unwrap();
+    assert!(md.contains("warm-up over the first 300 steps") && md.contains("decay 0.995"), "{md}");
+    assert_eq!(table_json("table_1x2_steady")["ema_decay"], serde_json::json!(0.995));
+
     // An unknown row is a clear error.
     let o = Command::new(env!("CARGO_BIN_EXE_foresee"))
         .args(["experiment", "lifelong", "--quick", "--rows", "A9", "--out"])

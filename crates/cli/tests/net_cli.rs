@@ -154,6 +154,50 @@ fn train_resume_eval_predict() {
         assert_eq!(sa, sb);
         assert!((la - lb).abs() <= 1e-4 * la.abs().max(1.0), "step {sa}: {la} vs resumed {lb}");
     }
+    // warm-up and a weight average: the log's rate ramps up, the model is the average (not
+    // the trained weights, kept beside it), and a resumed run follows the same curve
+    let steady = dir.path().join("steady.toml");
+    std::fs::write(&steady, format!("{TINY}[optim]\nwarmup_steps = 4\nema_decay = 0.9\n")).unwrap();
+    let s = steady.to_str().unwrap();
+    let (out_e, out_f) = (dir.path().join("e"), dir.path().join("f"));
+    let (e, f) = (out_e.to_str().unwrap(), out_f.to_str().unwrap());
+    let ema_common = ["--preset", "tiny", "--config", s, "--val-sessions", val_s.as_str(), "--quiet"];
+    let mut args = vec!["train", r, "--out", e, "--epochs", "2"];
+    args.extend(ema_common);
+    ok(&args);
+    let log = std::fs::read_to_string(out_e.join("log.csv")).unwrap();
+    let lrs: Vec<f64> = log.lines().skip(1).map(|l| l.split(',').nth(6).unwrap().parse().unwrap()).collect();
+    assert_eq!(lrs.len(), 6);
+    // epochs 0 and 1 both run at the base rate (ref §4.2)
+    for (k, want) in [0.0025, 0.005, 0.0075, 0.01, 0.01, 0.01].iter().enumerate() {
+        assert!((lrs[k] - want).abs() < 1e-12, "step {k}: lr {} vs {want}", lrs[k]);
+    }
+    let bytes = |p: &Path| std::fs::read(p).unwrap();
+    assert_ne!(bytes(&out_e.join("model.bpk")), bytes(&out_e.join("model_train.bpk")));
+    let mut args = vec!["train", r, "--out", f, "--epochs", "1"];
+    args.extend(ema_common);
+    ok(&args);
+    let mut args = vec!["train", r, "--out", f, "--epochs", "2", "--resume"];
+    args.extend(ema_common);
+    ok(&args);
+    for ((sa, la), (sb, lb)) in losses(&out_e).iter().zip(&losses(&out_f)) {
+        assert_eq!(sa, sb);
+        assert!((la - lb).abs() <= 1e-4 * la.abs().max(1.0), "step {sa}: {la} vs resumed {lb}");
+    }
+    // the averaged network is a usable checkpoint, and a resumed one scores as the uninterrupted
+    let score = |ck: &str| {
+        let json = ok(&["eval", "sogm", r, "--checkpoint", ck, "--sessions", val_s, "--every", "8", "--json"]);
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        v["summary"][0]["standard"]["total"].as_f64().unwrap()
+    };
+    let (se, sf) = (score(e), score(f));
+    assert!(se.is_finite() && (se - sf).abs() < 1e-3, "{se} vs resumed {sf}");
+    let bad = dir.path().join("bad_ema.toml");
+    std::fs::write(&bad, format!("{TINY}[optim]\nema_decay = 1.0\n")).unwrap();
+    let mut args = vec!["train", r, "--out", f, "--epochs", "1", "--config", bad.to_str().unwrap()];
+    args.extend(&ema_common[..2]);
+    fails(&args, &["optim.ema_decay", "not in (0, 1)"]);
+
     // a checkpoint of another preset
     fails(&["train", r, "--out", b, "--epochs", "3", "--resume", "--preset", "cpu", "--quiet"], &["`tiny`", "`cpu`"]);
     fails(&["eval", "sogm", r, "--checkpoint", a, "--preset", "cpu"], &["`tiny`", "`cpu`"]);

@@ -18,6 +18,7 @@
 //!
 //! "ref §x" in the docs means `reference/network-annotation-sim.md` section x.
 
+pub mod average;
 pub mod backbone;
 pub mod baselines;
 pub mod batcher;

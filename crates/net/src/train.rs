@@ -14,6 +14,7 @@ use burn::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::average::WeightAverage;
 use crate::batcher::{Batch, BatchLimits, Producer};
 use crate::checkpoint::{load_checkpoint, save_checkpoint};
 use crate::data::error::io_err;
@@ -76,8 +77,11 @@ pub enum TrainOutcome {
 
 /// File names inside the output folder.
 pub mod files {
-    /// Model checkpoint stem (`model.bpk` + `model.json`).
+    /// Model checkpoint stem (`model.bpk` + `model.json`): the network to use, the weight
+    /// average when `optim.ema_decay` is set.
     pub const MODEL: &str = "model";
+    /// With `optim.ema_decay`, the trained (not averaged) weights, for resumption.
+    pub const TRAIN_MODEL: &str = "model_train";
     /// Optimiser state.
     pub const OPTIMIZER: &str = "optimizer.bpk";
     /// [`crate::train_config::TrainState`].
@@ -162,15 +166,23 @@ pub fn train(
 ) -> DataResult<TrainOutcome> {
     cfg.validate()?;
     // an unavailable device is refused before anything is written
-    let device = opts.device.burn()?.autodiff();
+    let host = opts.device.burn()?;
+    let device = host.clone().autodiff();
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let mut model = cfg.net.init(&device)?;
     let mut optim = cfg.optim.init();
+    let mut average = cfg.optim.ema_decay.map(|d| WeightAverage::new(d, &model));
     let mut saved = None;
     if opts.resume {
         // the checkpoint first: a model of another preset is refused before any data is read
-        model = load_checkpoint(model, &out.join(files::MODEL))?;
+        if let Some(d) = cfg.optim.ema_decay {
+            model = load_checkpoint(model, &out.join(files::TRAIN_MODEL))?;
+            let averaged = load_checkpoint(cfg.net.init(&host)?, &out.join(files::MODEL))?;
+            average = Some(WeightAverage::resume(d, averaged));
+        } else {
+            model = load_checkpoint(model, &out.join(files::MODEL))?;
+        }
         let opath = out.join(files::OPTIMIZER);
         optim = optim.load(&opath).map_err(|e| DataError::BadFile { path: opath, reason: e.to_string() })?;
         let path = out.join(files::STATE);
@@ -200,10 +212,10 @@ pub fn train(
     let (n_all, steps) = (cfg.data.times(&cfg.net).len(), cfg.net.propagation.steps);
     let n_past = cfg.data.merged_frames - 1;
     while state.epoch < cfg.epochs {
-        let lr = cfg.optim.lr_at_epoch(state.epoch);
         while state.step_in_epoch < cfg.steps_per_epoch {
+            let lr = cfg.optim.lr_at(state.epoch, state.global_step);
             if opts.stop.load(Ordering::SeqCst) {
-                save(out, &model, &optim, &state, &mut log)?;
+                save(out, &model, average.as_ref(), &optim, &state, &mut log)?;
                 on_event(TrainEvent::Checkpoint(out.clone()));
                 return Ok(TrainOutcome::Interrupted(state.global_step));
             }
@@ -232,6 +244,9 @@ pub fn train(
             }
             let grads = GradientsParams::from_grads(parts.total.backward(), &model);
             model = optim.step(lr, model, grads);
+            if let Some(a) = &mut average {
+                a.update(&model, state.global_step + 1);
+            }
             let row = LogRow {
                 epoch: state.epoch,
                 step: state.global_step,
@@ -250,8 +265,10 @@ pub fn train(
             state.step_in_epoch += 1;
             state.sampler = batch.next_state;
         }
+        // `valid` also merges the batch-norm statistics' pending update (see `save`)
+        let trained = model.valid();
         if !val.is_empty() {
-            let valid = model.valid();
+            let valid = average.as_ref().map_or(trained, |a| a.model().clone());
             let report = evaluate(Some(&valid), &val_sessions, &val, &cfg.data, &cfg.net, &mut || {})?;
             let m = &report.methods[0];
             let (s, o) = (report.summary(m, false), report.summary(m, true));
@@ -270,30 +287,43 @@ pub fn train(
         state.epoch += 1;
         state.step_in_epoch = 0;
         if state.epoch.is_multiple_of(cfg.checkpoint_every) || state.epoch == cfg.epochs {
-            save(out, &model, &optim, &state, &mut log)?;
+            save(out, &model, average.as_ref(), &optim, &state, &mut log)?;
             on_event(TrainEvent::Checkpoint(out.clone()));
         }
     }
     Ok(TrainOutcome::Finished)
 }
 
-/// Writes model, optimiser and state under temporary names, then renames them.
+/// Writes the model(s), optimiser and state under temporary names, then renames them. With a
+/// weight average, the average is the model and the trained weights go to `model_train`.
 fn save(
     out: &Path,
     model: &SogmNet,
+    average: Option<&WeightAverage>,
     optim: &burn::optim::ModuleOptimizer,
     state: &TrainState,
     log: &mut TrainLog,
 ) -> DataResult<()> {
-    let tmp = out.join(format!("{}-tmp", files::MODEL));
-    save_checkpoint(model, &tmp)?;
+    // burn's batch-norm running statistics lag one update behind until merged, and a saved
+    // network keeps the unmerged value; `valid` merges them, so that a resumed run starts from
+    // the statistics an uninterrupted one goes on with
+    drop(model.valid());
+    let mut nets = vec![(average.map_or(model, WeightAverage::model), files::MODEL)];
+    if average.is_some() {
+        nets.push((model, files::TRAIN_MODEL));
+    }
+    let mut renames = Vec::new();
+    for (net, stem) in nets {
+        let tmp = out.join(format!("{stem}-tmp"));
+        save_checkpoint(net, &tmp)?;
+        for ext in ["bpk", "json"] {
+            renames.push((tmp.with_extension(ext), out.join(stem).with_extension(ext)));
+        }
+    }
     let otmp = out.join("optimizer-tmp.bpk");
     optim.save(&otmp).map_err(|e| DataError::BadFile { path: otmp.clone(), reason: e.to_string() })?;
-    for (from, to) in [
-        (tmp.with_extension("bpk"), out.join(files::MODEL).with_extension("bpk")),
-        (tmp.with_extension("json"), out.join(files::MODEL).with_extension("json")),
-        (otmp, out.join(files::OPTIMIZER)),
-    ] {
+    renames.push((otmp, out.join(files::OPTIMIZER)));
+    for (from, to) in renames {
         std::fs::rename(&from, &to).map_err(io_err(&to))?;
     }
     let spath = out.join(files::STATE);

@@ -83,6 +83,11 @@ impl TrainConfig {
                 return Err(DataError::Option { field, reason: "must be ≥ 1".into() });
             }
         }
+        if let Some(d) = self.optim.ema_decay
+            && !(d > 0.0 && d < 1.0)
+        {
+            return Err(DataError::Option { field: "optim.ema_decay", reason: format!("{d} is not in (0, 1)") });
+        }
         if self.sampler.session_frames == Some(0) {
             return Err(DataError::Option { field: "sampler.session_frames", reason: "must be ≥ 1".into() });
         }

@@ -89,6 +89,60 @@ pub struct LifelongArgs {
         value_parser = clap::value_parser!(u64).range(1..=1_000_000)
     )]
     pub seed: Vec<u64>,
+    /// Training recipe: `reference` (the paper's SGD schedule; every earlier row) or `steady`
+    /// (the same, plus a linear learning-rate warm-up over the first 300 steps and, as the
+    /// model, the moving average of the weights with decay 0.995). Rows of `steady` are kept
+    /// apart (`runs/…_steady…`, `table_…_steady…`).
+    #[arg(long, value_enum, default_value_t = Recipe::Reference)]
+    pub recipe: Recipe,
+}
+
+/// How every row is trained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Recipe {
+    /// The reference optimiser and schedule.
+    Reference,
+    /// Warm-up and the weights' moving average.
+    Steady,
+}
+
+impl Recipe {
+    /// Warm-up steps of `steady`.
+    pub const WARMUP_STEPS: u64 = 300;
+    /// Weight-average decay of `steady`.
+    pub const EMA_DECAY: f64 = 0.995;
+
+    /// Sets the recipe's optimiser options on `cfg`.
+    fn apply(self, cfg: &mut TrainConfig) {
+        if self == Recipe::Steady {
+            cfg.optim.warmup_steps = Self::WARMUP_STEPS;
+            cfg.optim.ema_decay = Some(Self::EMA_DECAY);
+        }
+    }
+
+    /// The folder and table name part.
+    fn suffix(self) -> &'static str {
+        match self {
+            Recipe::Reference => "",
+            Recipe::Steady => "_steady",
+        }
+    }
+}
+
+/// What the table header says of the training data and recipe.
+fn training_note(cfg: &TrainConfig) -> String {
+    let mut note = match cfg.sampler.session_frames {
+        Some(n) => format!(" (only the first {n} usable frames of each training session)"),
+        None => String::new(),
+    };
+    if let Some(d) = cfg.optim.ema_decay {
+        note += &format!(
+            ", with a linear learning-rate warm-up over the first {} steps and the moving average of the \
+             weights (decay {d}) as the network",
+            cfg.optim.warmup_steps
+        );
+    }
+    note
 }
 
 /// Parses a budget folder name `EPOCHSxSTEPS`.
@@ -388,10 +442,7 @@ fn spread_table(
          the given share of the sampled frames.\n\n| Training data | Sessions | Seeds |",
         cfg.epochs,
         cfg.steps_per_epoch,
-        match cfg.sampler.session_frames {
-            Some(n) => format!(" (only the first {n} usable frames of each training session)"),
-            None => String::new(),
-        },
+        training_note(cfg),
         seeds.join(", ")
     );
     for w in worlds {
@@ -442,6 +493,8 @@ fn spread_table(
         "epochs": cfg.epochs,
         "steps_per_epoch": cfg.steps_per_epoch,
         "session_frames": cfg.sampler.session_frames,
+        "warmup_steps": cfg.optim.warmup_steps,
+        "ema_decay": cfg.optim.ema_decay,
         "seeds": per_seed.iter().map(|(s, _)| *s).collect::<Vec<_>>(),
         "rows": rows_json,
         "baselines": first.first().map(|r| serde_json::json!(r.baselines)),
@@ -482,10 +535,7 @@ fn markdown(results: &[RowResult], worlds: &[String], cfg: &TrainConfig) -> Stri
         cfg.epochs,
         cfg.steps_per_epoch,
         cfg.seed,
-        match cfg.sampler.session_frames {
-            Some(n) => format!(" (only the first {n} usable frames of each training session)"),
-            None => String::new(),
-        }
+        training_note(cfg)
     );
     for w in worlds {
         md += &format!(" {w} AP@1s | AP@2s | AP@3s | Total |");
@@ -520,8 +570,9 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         ..TrainConfig::default()
     };
     base.sampler.session_frames = a.session_frames.map(|n| usize::try_from(n).unwrap_or(usize::MAX));
-    // Rows trained on cut sessions have folders and tables of their own.
-    let frames_suffix = a.session_frames.map(|n| format!("_f{n}")).unwrap_or_default();
+    a.recipe.apply(&mut base);
+    // Rows trained on cut sessions, or with another recipe, have folders and tables of their own.
+    let variant_suffix = a.session_frames.map(|n| format!("_f{n}")).unwrap_or_default() + a.recipe.suffix();
     let every = a.eval_every.unwrap_or(if quick { 20 } else { DEFAULT_EVAL_EVERY });
     let srcs = sources(quick);
     let counts: Vec<usize> = srcs.iter().map(|s| s.crowd_s.len()).collect();
@@ -579,7 +630,7 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         cfg.seed = seed;
         cfg.net.seed = 41 + seed;
         // Rows trained with another seed than 1 have folders and tables of their own.
-        let suffix = if seed == 1 { frames_suffix.clone() } else { format!("{frames_suffix}_s{seed}") };
+        let suffix = if seed == 1 { variant_suffix.clone() } else { format!("{variant_suffix}_s{seed}") };
         if seeds.len() > 1 {
             println!("seed {seed}");
         }
@@ -591,6 +642,8 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
             "epochs": cfg.epochs,
             "steps_per_epoch": cfg.steps_per_epoch,
             "session_frames": cfg.sampler.session_frames,
+            "warmup_steps": cfg.optim.warmup_steps,
+            "ema_decay": cfg.optim.ema_decay,
             "seed": cfg.seed,
             "rows": results
         });
@@ -610,7 +663,7 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
     }
     if seeds.len() > 1 {
         let list: Vec<String> = seeds.iter().map(u64::to_string).collect();
-        let name = format!("table_{}x{}{frames_suffix}_seeds{}", base.epochs, base.steps_per_epoch, list.join("-"));
+        let name = format!("table_{}x{}{variant_suffix}_seeds{}", base.epochs, base.steps_per_epoch, list.join("-"));
         let (md, json) = spread_table(&per_seed, &worlds, &base);
         foresee_io::atomic::write_bytes_atomic(&a.out.join(format!("{name}.md")), md.as_bytes())?;
         write_json(&a.out.join(format!("{name}.json")), &json)?;

@@ -282,6 +282,9 @@ pub fn train(a: TrainArgs) -> Result<()> {
             // an unset option is left out of the TOML: name it, so that every field is listed
             println!("# [sampler] session_frames = N: draw only the first N usable frames of each training session");
         }
+        if cfg.optim.ema_decay.is_none() {
+            println!("# [optim] ema_decay = D: validate and save the moving average of the weights (0 < D < 1)");
+        }
         return Ok(());
     }
     if a.resume && !a.out.join(files::STATE).exists() {
