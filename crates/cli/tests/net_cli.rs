@@ -192,6 +192,9 @@ fn train_resume_eval_predict() {
     };
     let (se, sf) = (score(e), score(f));
     assert!(se.is_finite() && (se - sf).abs() < 1e-3, "{se} vs resumed {sf}");
+    // and so does the plain resumed run (the batch-norm statistics are saved merged)
+    let (sa, sb) = (score(a), score(b));
+    assert!(sa.is_finite() && (sa - sb).abs() < 1e-3, "{sa} vs resumed {sb}");
     let bad = dir.path().join("bad_ema.toml");
     std::fs::write(&bad, format!("{TINY}[optim]\nema_decay = 1.0\n")).unwrap();
     let mut args = vec!["train", r, "--out", f, "--epochs", "1", "--config", bad.to_str().unwrap()];
