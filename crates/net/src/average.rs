@@ -19,9 +19,9 @@ pub struct WeightAverage {
 }
 
 impl WeightAverage {
-    /// Starts the average at `model`'s weights (a copy without autodiff, in buffers of its own).
+    /// Starts the average at `model`'s weights (a copy without autodiff).
     pub fn new(decay: f64, model: &SogmNet) -> Self {
-        Self { decay, model: model.valid().map(&mut DeepCopy) }
+        Self { decay, model: model.valid() }
     }
 
     /// Resumes from an averaged network saved earlier (on a device without autodiff).
@@ -60,22 +60,8 @@ struct Collect(Vec<Tensor<1>>);
 impl ModuleVisitor for Collect {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
         let t = param.val().without_autodiff();
-        let (n, device) = (t.shape().num_elements(), t.device());
-        // a copy: the average never shares a buffer with the trained network, whose tensors
-        // the backend may update in place
-        self.0.push(Tensor::from_data(t.reshape([n]).into_data(), &device));
-    }
-}
-
-/// Every tensor copied into a buffer of its own.
-struct DeepCopy;
-
-impl ModuleMapper for DeepCopy {
-    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
-        param.map(|t| {
-            let device = t.device();
-            Tensor::from_data(t.into_data(), &device)
-        })
+        let n = t.shape().num_elements();
+        self.0.push(t.reshape([n]));
     }
 }
 
