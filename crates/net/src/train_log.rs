@@ -1,8 +1,10 @@
 //! The CSV logs of a training run (`log.csv` per step, `val.csv` per epoch) and the picture of
 //! the curves (`curves.png`, drawn with foresee-viz and its bitmap font).
 //!
-//! `curves.png`: top panel, the total loss (blue) and the propagation loss (orange) against
-//! the step on a log scale, between the smallest and the largest value logged; bottom panel,
+//! `curves.png`: top panel, the total loss (blue), the propagation loss (orange) and the 3D
+//! segmentation cross-entropy (red) against the step on a log scale, between the smallest and
+//! the largest value logged (the 3D loss is small beside the propagation loss, so the total
+//! hides a divergence of the 3D head; on a log scale it shows); bottom panel,
 //! the validation AP Total (green, a dot per validation) and the original code's variant
 //! (purple) in %, from 0 to 1.1 × the best value; tick labels on both axes, a title and a
 //! legend on each panel.
@@ -66,7 +68,8 @@ pub struct ValRow {
 #[derive(Debug)]
 pub struct TrainLog {
     dir: PathBuf,
-    rows: Vec<(u64, f32, f32)>,
+    /// (step, total loss, propagation loss, 3D cross-entropy).
+    rows: Vec<(u64, f32, f32, f32)>,
     val: Vec<(u64, f64, f64)>,
 }
 
@@ -96,7 +99,7 @@ impl TrainLog {
         let val = truncate(&dir.join(crate::train::files::VAL_LOG), VAL_HEADER, 0, e)?;
         Ok(Self {
             dir: dir.into(),
-            rows: rows.iter().map(|r| (r[1] as u64, r[2] as f32, r[5] as f32)).collect(),
+            rows: rows.iter().map(|r| (r[1] as u64, r[2] as f32, r[5] as f32, r[3] as f32)).collect(),
             val: val.iter().map(|r| (r[1] as u64, r[2], r[3])).collect(),
         })
     }
@@ -109,7 +112,7 @@ impl TrainLog {
 
     /// Appends a step.
     pub fn push(&mut self, r: &LogRow) -> DataResult<()> {
-        self.rows.push((r.step, r.loss, r.prop));
+        self.rows.push((r.step, r.loss, r.prop, r.ce_3d));
         self.append(
             crate::train::files::LOG,
             format!(
@@ -142,32 +145,39 @@ impl TrainLog {
         const ORANGE: Rgb = Rgb([230, 140, 20]);
         const GREEN: Rgb = Rgb([0, 160, 60]);
         const PURPLE: Rgb = Rgb([140, 60, 180]);
+        const RED: Rgb = Rgb([200, 40, 40]);
         let last = self.rows.iter().map(|r| r.0).chain(self.val.iter().map(|v| v.0)).max().unwrap_or(1).max(1);
         let mut c = Canvas::new(View { x_min: 0.0, y_min: 0.0, px_per_m: 1.0, width: W, height: H }, Rgb::WHITE);
         let logs: Vec<f64> =
-            self.rows.iter().flat_map(|r| [r.1, r.2]).filter(|v| *v > 0.0).map(|v| f64::from(v).log10()).collect();
+            self.rows.iter().flat_map(|r| [r.1, r.2, r.3]).filter(|v| *v > 0.0).map(|v| f64::from(v).log10()).collect();
         let (lo, hi) = logs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
         let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + 1e-3)) } else { (0.0, 1.0) };
         let loss = Panel { top: 40, range: (lo, hi) };
         let aps = self.val.iter().flat_map(|v| [v.1, v.2]).filter(|v| v.is_finite());
         let ap_hi = (100.0 * aps.fold(0.0f64, f64::max) * 1.1).clamp(1.0, 100.0);
         let ap = Panel { top: 330, range: (0.0, ap_hi) };
-        loss.axes(&mut c, last, [("LOSS (LOG SCALE): TOTAL", BLUE), ("PROPAGATION", ORANGE)], |t| {
-            let v = 10f64.powf(t);
-            if v >= 100.0 {
-                format!("{v:.0}")
-            } else if v >= 1.0 {
-                format!("{v:.2}")
-            } else {
-                format!("{v:.3}")
-            }
-        });
-        ap.axes(&mut c, last, [("VALIDATION AP TOTAL (%)", GREEN), ("ORIGINAL VARIANT", PURPLE)], |t| {
+        loss.axes(
+            &mut c,
+            last,
+            &[("LOSS (LOG SCALE): TOTAL", BLUE), ("PROPAGATION", ORANGE), ("3D SEGMENTATION", RED)],
+            |t| {
+                let v = 10f64.powf(t);
+                if v >= 100.0 {
+                    format!("{v:.0}")
+                } else if v >= 1.0 {
+                    format!("{v:.2}")
+                } else {
+                    format!("{v:.3}")
+                }
+            },
+        );
+        ap.axes(&mut c, last, &[("VALIDATION AP TOTAL (%)", GREEN), ("ORIGINAL VARIANT", PURPLE)], |t| {
             fmt_tick(t, tick_step(ap_hi))
         });
         let log10 = |v: f32| if v > 0.0 { f64::from(v).log10() } else { lo };
         loss.series(&mut c, last, self.rows.iter().map(|r| (r.0, log10(r.1))), BLUE);
         loss.series(&mut c, last, self.rows.iter().map(|r| (r.0, log10(r.2))), ORANGE);
+        loss.series(&mut c, last, self.rows.iter().map(|r| (r.0, log10(r.3))), RED);
         let pct = |v: f64| if v.is_finite() { 100.0 * v } else { 0.0 };
         ap.series(&mut c, last, self.val.iter().map(|v| (v.0, pct(v.1))), GREEN);
         ap.series(&mut c, last, self.val.iter().map(|v| (v.0, pct(v.2))), PURPLE);
@@ -216,10 +226,10 @@ impl Panel {
         }
     }
 
-    /// Frame, grid, tick labels on both axes, and the title with the two series' legend.
-    /// `legend`: the title in the first series' colour, then the second series' name.
-    fn axes(&self, c: &mut Canvas, last: u64, legend: [(&str, Rgb); 2], label: impl Fn(f64) -> String) {
-        let [(title, color_a), (name_b, color_b)] = legend;
+    /// Frame, grid, tick labels on both axes, and the title with the series' legend.
+    /// `legend`: the title in the first series' colour, then the other series' names, each in
+    /// its colour, joined by commas and a last "AND".
+    fn axes(&self, c: &mut Canvas, last: u64, legend: &[(&str, Rgb)], label: impl Fn(f64) -> String) {
         let grid = Rgb([225, 225, 225]);
         let bottom = self.top + PANEL_H;
         let (lo, hi) = self.range;
@@ -248,10 +258,17 @@ impl Panel {
             c.vline_px(col, self.top, bottom, Rgb::BLACK);
         }
         let row = self.top - 16;
-        draw_text(c, LEFT, row, title, 1, color_a);
-        let x = LEFT + text_width(title, 1) + 12;
-        draw_text(c, x, row, "AND", 1, Rgb::BLACK);
-        draw_text(c, x + text_width("AND ", 1) + 6, row, name_b, 1, color_b);
+        let mut x = LEFT;
+        for (i, &(name, color)) in legend.iter().enumerate() {
+            if i > 0 {
+                let sep = if i + 1 == legend.len() { "AND" } else { "," };
+                let gap = if sep == "," { 0 } else { 12 };
+                draw_text(c, x + gap, row, sep, 1, Rgb::BLACK);
+                x += gap + text_width(sep, 1) + 12;
+            }
+            draw_text(c, x, row, name, 1, color);
+            x += text_width(name, 1);
+        }
     }
 }
 
@@ -311,6 +328,11 @@ mod tests {
         let blue = Rgb([30, 90, 200]);
         assert!(count(LEFT..LEFT + 20, 38..60, blue) > 0);
         assert!(count(RIGHT - 40..RIGHT + 2, 40 + PANEL_H - 30..42 + PANEL_H, blue) > 0);
+        // The 3D loss (0.1, the smallest value logged) runs along the bottom of the loss panel,
+        // across the whole run, and its name is in the title.
+        let red = Rgb([200, 40, 40]);
+        assert!(count(LEFT + 200..RIGHT - 200, 40 + PANEL_H - 4..42 + PANEL_H, red) > 100);
+        assert!(count(LEFT..RIGHT, 20..36, red) > 10);
         // The best AP (20 %) sits at 1/1.1 of the AP panel's height.
         let green = Rgb([0, 160, 60]);
         let top_green = ap_rows.clone().find(|&y| count(LEFT..RIGHT + 4, y..y + 1, green) > 0).unwrap();
