@@ -261,8 +261,7 @@ impl Panel {
         let mut x = LEFT;
         for (i, &(name, color)) in legend.iter().enumerate() {
             if i > 0 {
-                let sep = if i + 1 == legend.len() { "AND" } else { "," };
-                let gap = if sep == "," { 0 } else { 12 };
+                let (sep, gap) = if i + 1 == legend.len() { ("AND", 12) } else { (",", 0) };
                 draw_text(c, x + gap, row, sep, 1, Rgb::BLACK);
                 x += gap + text_width(sep, 1) + 12;
             }
