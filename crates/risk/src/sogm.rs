@@ -101,7 +101,7 @@ impl Sogm {
         if !self.t0_s.is_finite() {
             return Err(RiskError::Geometry { field: "t0_s", value: self.t0_s });
         }
-        if let Some(index) = self.data.iter().position(|v| !v.is_finite()) {
+        if let Some(index) = first_non_finite(&self.data) {
             let per_t = SOGM_CLASSES * self.h * self.w;
             let t = index / per_t;
             let class = (index % per_t) / (self.h * self.w);
@@ -109,6 +109,16 @@ impl Sogm {
         }
         Ok(())
     }
+}
+
+/// Index of the first NaN or infinity in `data`. Blocks are checked with a branch-free fold
+/// (vectorised; an early-exit scan is not), and only a failing block is searched.
+fn first_non_finite(data: &[f32]) -> Option<usize> {
+    const BLOCK: usize = 1024;
+    data.chunks(BLOCK).enumerate().find_map(|(b, block)| {
+        let ok = block.iter().fold(true, |ok, v| ok & v.is_finite());
+        if ok { None } else { block.iter().position(|v| !v.is_finite()).map(|i| b * BLOCK + i) }
+    })
 }
 
 /// Shared geometry checks for SOGMs and risk maps.
@@ -125,4 +135,41 @@ pub(crate) fn check_geometry(cell_m: f64, dt_s: f64, origin_xy: [f64; 2]) -> Res
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_non_finite_matches_a_plain_scan() {
+        let n = 3 * 1024 + 17;
+        let plain = |d: &[f32]| d.iter().position(|v| !v.is_finite());
+        let clean = vec![0.5f32; n];
+        assert_eq!(first_non_finite(&clean), None);
+        assert_eq!(first_non_finite(&[]), None);
+        for (at, bad) in [(0, f32::NAN), (1023, f32::INFINITY), (1024, f32::NEG_INFINITY), (n - 1, f32::NAN)] {
+            let mut d = clean.clone();
+            d[at] = bad;
+            // A second bad value later must not win over the first.
+            if at + 5 < n {
+                d[at + 5] = f32::NAN;
+            }
+            assert_eq!(first_non_finite(&d), Some(at));
+            assert_eq!(first_non_finite(&d), plain(&d));
+        }
+    }
+
+    #[test]
+    fn validate_names_the_layer_and_class_of_a_nan() {
+        let mut s = Sogm::zeros(Stamp(0), 4, 5, 6, 0.12, [0.0, 0.0], 0.1, 0.1);
+        let k = s.index(2, SogmClass::Movable, 3, 4);
+        s.data[k] = f32::NAN;
+        match s.validate() {
+            Err(RiskError::NonFinite { index, t, class, .. }) => {
+                assert_eq!((index, t, class), (k, 2, SogmClass::Movable as usize));
+            }
+            other => panic!("expected NonFinite, got {other:?}"),
+        }
+    }
 }
