@@ -38,15 +38,34 @@ pub type Stages = Vec<(&'static str, f64)>;
 pub const ROWS: usize = 512;
 
 /// `c[m×n] += a[m×k] · b[k×n]`, all row-major and contiguous.
-#[allow(unsafe_code)]
 fn gemm_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n, "gemm_acc: operand too short");
+    gemm_strided(m, k, n, a, [k, 1], b, [n, 1], c);
+}
+
+/// `c[m×n] += a[m×k] · b[k×n]` with the row and column strides of `a` and `b` given (a
+/// transposed operand is a swap of its strides); `c` row-major and contiguous.
+#[allow(unsafe_code, clippy::too_many_arguments)]
+pub(crate) fn gemm_strided(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    [rsa, csa]: [usize; 2],
+    b: &[f32],
+    [rsb, csb]: [usize; 2],
+    c: &mut [f32],
+) {
     if m == 0 || n == 0 || k == 0 {
         return;
     }
-    // SAFETY: the assert bounds every element sgemm touches: A is m×k with row stride k, B is
-    // k×n with row stride n, C is m×n with row stride n, all with column stride 1; the three
-    // slices do not alias (two shared borrows and one exclusive borrow).
+    let last = |rows: usize, cols: usize, rs: usize, cs: usize| (rows - 1) * rs + (cols - 1) * cs;
+    assert!(
+        last(m, k, rsa, csa) < a.len() && last(k, n, rsb, csb) < b.len() && m * n <= c.len(),
+        "gemm_strided: operand too short"
+    );
+    // SAFETY: the assert bounds every element sgemm touches: the last element of A (m×k with
+    // strides rsa, csa), of B (k×n with strides rsb, csb) and of C (m×n, row stride n) are in
+    // their slices; the three slices do not alias (two shared borrows and one exclusive one).
     unsafe {
         matrixmultiply::sgemm(
             m,
@@ -54,11 +73,11 @@ fn gemm_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
             n,
             1.0,
             a.as_ptr(),
-            k as isize,
-            1,
+            rsa as isize,
+            csa as isize,
             b.as_ptr(),
-            n as isize,
-            1,
+            rsb as isize,
+            csb as isize,
             1.0,
             c.as_mut_ptr(),
             n as isize,
@@ -74,7 +93,7 @@ fn host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
 /// LeakyReLU for a slope in [0, 1]: `max(x, s·x)`, branch-free (signs are random here, so a
 /// branch mispredicts half the time).
 #[inline(always)]
-fn lrelu(x: f32, slope: f32) -> f32 {
+pub(crate) fn lrelu(x: f32, slope: f32) -> f32 {
     x.max(x * slope)
 }
 
@@ -84,19 +103,37 @@ fn lrelu_in_place(x: &mut [f32], slope: f32) {
     }
 }
 
-/// A linear map `[i] → [o]` with bias, batch norm folded in.
+/// A linear map `[i] → [o]` with bias (batch norm folded in, for inference), and an optional
+/// LeakyReLU after it.
 #[derive(Clone, Debug)]
-struct Dense {
+pub(crate) struct Dense {
     /// `[i, o]` row-major.
-    w: Vec<f32>,
-    b: Vec<f32>,
-    i: usize,
-    o: usize,
+    pub(crate) w: Vec<f32>,
+    pub(crate) b: Vec<f32>,
+    pub(crate) i: usize,
+    pub(crate) o: usize,
     /// LeakyReLU slope applied after, if any.
-    slope: Option<f32>,
+    pub(crate) slope: Option<f32>,
 }
 
 impl Dense {
+    /// `x·w` (`w` `[i, o]` row-major), no bias, no activation.
+    pub(crate) fn product(w: Vec<f32>, i: usize, o: usize) -> Self {
+        debug_assert_eq!(w.len(), i * o);
+        Self { w, b: vec![0.0; o], i, o, slope: None }
+    }
+
+    /// `x·wᵀ` for `w` `[i, o]`: the map `[o] → [i]` of a backward pass.
+    pub(crate) fn transposed(w: &[f32], i: usize, o: usize) -> Self {
+        let mut t = vec![0.0f32; i * o];
+        for r in 0..i {
+            for c in 0..o {
+                t[c * i + r] = w[r * o + c];
+            }
+        }
+        Self::product(t, o, i)
+    }
+
     /// `w` `[i, o]` (+ `bias`), then `bn`, then the activation.
     fn fold(
         w: Vec<f32>,
@@ -135,7 +172,7 @@ impl Dense {
 
     /// Output rows `r0..` of this map on `src` into `out` (`[rows, o]`): bias, product,
     /// activation.
-    fn block(&self, src: Src<'_>, r0: usize, out: &mut [f32]) {
+    pub(crate) fn block(&self, src: Src<'_>, r0: usize, out: &mut [f32]) {
         match self.o {
             3 => return narrow::<3>(src, r0, out, self),
             4 => return narrow::<4>(src, r0, out, self),
@@ -146,23 +183,8 @@ impl Dense {
         }
         // wide maps: a packed GEMM on the (gathered) input rows
         let rows = out.len() / self.o;
-        let gathered;
-        let a: &[f32] = match src {
-            Src::Rows { x, c } => &x[r0 * c..(r0 + rows) * c],
-            grid => {
-                let (x, c) = grid.data();
-                let mut buf = vec![0.0f32; rows * self.i];
-                let mut segs = [(0usize, 0usize); 9];
-                for (ri, row) in buf.chunks_exact_mut(self.i).enumerate() {
-                    let n = grid.segments(r0 + ri, &mut segs);
-                    for &(start, at) in &segs[..n] {
-                        row[at..at + c].copy_from_slice(&x[start..start + c]);
-                    }
-                }
-                gathered = buf;
-                &gathered
-            }
-        };
+        let a = src.gather(r0, rows, self.i);
+        let a: &[f32] = &a;
         for r in out.chunks_exact_mut(self.o) {
             r.copy_from_slice(&self.b);
         }
@@ -173,19 +195,19 @@ impl Dense {
     }
 
     /// The map on `n` rows of `src`.
-    fn run(&self, src: Src<'_>, n: usize) -> Vec<f32> {
+    pub(crate) fn run(&self, src: Src<'_>, n: usize) -> Vec<f32> {
         let mut out = vec![0.0f32; n * self.o];
         out.par_chunks_mut(ROWS * self.o).enumerate().for_each(|(blk, o)| self.block(src, blk * ROWS, o));
         out
     }
 
     /// `[n, i] → [n, o]`.
-    fn apply(&self, x: &[f32]) -> Vec<f32> {
+    pub(crate) fn apply(&self, x: &[f32]) -> Vec<f32> {
         self.run(Src::Rows { x, c: self.i }, x.len() / self.i)
     }
 
     /// `[n, i] → [n, o]`, each output row from `fill(row, buffer)` filling the `i` inputs.
-    fn apply_gathered(&self, n: usize, fill: impl Fn(usize, &mut [f32]) + Sync) -> Vec<f32> {
+    pub(crate) fn apply_gathered(&self, n: usize, fill: impl Fn(usize, &mut [f32]) + Sync) -> Vec<f32> {
         let mut out = vec![0.0f32; n * self.o];
         out.par_chunks_mut(ROWS * self.o).enumerate().for_each(|(blk, o)| {
             let rows = o.len() / self.o;
@@ -201,7 +223,7 @@ impl Dense {
 
 /// Where the input rows of a linear map come from.
 #[derive(Clone, Copy, Debug)]
-enum Src<'a> {
+pub(crate) enum Src<'a> {
     /// Row r is `x[r·c .. (r+1)·c]`.
     Rows { x: &'a [f32], c: usize },
     /// A `k×k` (1 or 3) convolution at stride `s` on a `[b·h·w, c]` map: output row r is the
@@ -211,16 +233,36 @@ enum Src<'a> {
 
 impl<'a> Src<'a> {
     /// The source values and the length of one segment.
-    fn data(&self) -> (&'a [f32], usize) {
+    pub(crate) fn data(&self) -> (&'a [f32], usize) {
         match *self {
             Src::Rows { x, c } | Src::Grid { x, c, .. } => (x, c),
+        }
+    }
+
+    /// Input rows `r0 .. r0 + rows` (`width` values each) as one contiguous matrix: borrowed
+    /// for rows, gathered (im2col, zero outside) for a grid.
+    pub(crate) fn gather(&self, r0: usize, rows: usize, width: usize) -> std::borrow::Cow<'a, [f32]> {
+        match *self {
+            Src::Rows { x, c } => std::borrow::Cow::Borrowed(&x[r0 * c..(r0 + rows) * c]),
+            grid => {
+                let (x, c) = grid.data();
+                let mut buf = vec![0.0f32; rows * width];
+                let mut segs = [(0usize, 0usize); 9];
+                for (ri, row) in buf.chunks_exact_mut(width).enumerate() {
+                    let n = grid.segments(r0 + ri, &mut segs);
+                    for &(start, at) in &segs[..n] {
+                        row[at..at + c].copy_from_slice(&x[start..start + c]);
+                    }
+                }
+                std::borrow::Cow::Owned(buf)
+            }
         }
     }
 
     /// The non-zero parts of input row `r`: `(first value in x, first input index)` of each
     /// segment (one segment of `c` values for rows and 1×1 maps, up to 9 for 3×3 ones).
     #[inline(always)]
-    fn segments(&self, r: usize, out: &mut [(usize, usize); 9]) -> usize {
+    pub(crate) fn segments(&self, r: usize, out: &mut [(usize, usize); 9]) -> usize {
         match *self {
             Src::Rows { c, .. } => {
                 out[0] = (r * c, 0);
@@ -317,85 +359,33 @@ fn narrow_kernel<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &D
 /// Most kernel points per KPConv (the paper uses 15; `NetConfig::validate` enforces it).
 pub const MAX_KERNEL_POINTS: usize = 64;
 
-/// One KPConv with its batch norm folded in, and the activation.
+/// The kernel points of one KPConv by axis, in groups of 8 lanes (padding far away: no
+/// influence), and the inverse of the influence extent.
 #[derive(Clone, Debug)]
-struct Kp {
-    /// Kernel point coordinates by axis, in groups of 8 lanes (padding far away: no influence).
+pub(crate) struct Lanes {
     kernel: Vec<[[f32; 8]; 3]>,
     /// Kernel points.
-    k: usize,
+    pub(crate) k: usize,
     inv_extent: f32,
-    cin: usize,
-    dense: Dense,
 }
 
-impl Kp {
-    fn new(block: &ConvBlock, slope: f64) -> Self {
-        let conv = &block.conv;
-        let k = conv.kernel_points.len();
-        let (cin, cout) = (conv.in_channels, conv.out_channels);
+impl Lanes {
+    pub(crate) fn new(kernel_points: &[[f32; 3]], extent_m: f32) -> Self {
+        let k = kernel_points.len();
         let mut kernel = vec![[[1e9f32; 8]; 3]; k.div_ceil(8)];
-        for (i, p) in conv.kernel_points.iter().enumerate() {
+        for (i, p) in kernel_points.iter().enumerate() {
             for (axis, &v) in p.iter().enumerate() {
                 kernel[i / 8][axis][i % 8] = v;
             }
         }
-        Self {
-            kernel,
-            k,
-            inv_extent: 1.0 / conv.extent_m,
-            cin,
-            dense: Dense::fold(host(conv.weight.val()), k * cin, cout, None, Some(&block.bn), Some(slope)),
-        }
+        Self { kernel, k, inv_extent: 1.0 / extent_m }
     }
 
-    /// Queries `q` with `slots` neighbour rows each into `support` (shadow ≥ support.len()),
-    /// support features `x` `[N, cin]` → `[M, cout]`.
-    fn apply(&self, x: &[f32], q: &[[f32; 3]], support: &[[f32; 3]], rows: &[u32], slots: usize) -> Vec<f32> {
-        self.dense.apply_gathered(q.len(), |m, acc| {
-            let nb = Neighbours { x, q: q[m], support, rows: &rows[m * slots..(m + 1) * slots] };
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                #[allow(unsafe_code)]
-                // SAFETY: the CPU has AVX2 (checked just above), the only feature enabled.
-                unsafe {
-                    kp_accumulate_avx2(self, &nb, acc)
-                };
-                return;
-            }
-            kp_accumulate(self, &nb, acc);
-        })
-    }
-}
-
-/// One query of a KPConv: its position, its neighbour rows and the support features.
-struct Neighbours<'a> {
-    x: &'a [f32],
-    q: [f32; 3],
-    support: &'a [[f32; 3]],
-    rows: &'a [u32],
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn kp_accumulate_avx2(kp: &Kp, nb: &Neighbours<'_>, acc: &mut [f32]) {
-    kp_accumulate(kp, nb, acc);
-}
-
-/// `acc[k·cin + c] = Σ_j h_k(p_j − q) · f_j[c]`, with the linear influences of all kernel
-/// points computed 8 lanes at a time, and accumulated without branches (which kernel points
-/// reach a neighbour is unpredictable; a zero influence adds zero).
-#[inline(always)]
-fn kp_accumulate(kp: &Kp, nb: &Neighbours<'_>, acc: &mut [f32]) {
-    let cin = kp.cin;
-    acc.fill(0.0);
-    let q = nb.q;
-    let mut h = [0.0f32; MAX_KERNEL_POINTS];
-    for &j in nb.rows {
-        let Some(p) = nb.support.get(j as usize) else { continue };
-        let rel = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
-        let f = &nb.x[j as usize * cin..(j as usize + 1) * cin];
-        for ([kx, ky, kz], hg) in kp.kernel.iter().zip(h.chunks_exact_mut(8)) {
+    /// The linear influences `h[k] = max(0, 1 − ‖rel − x̃_k‖/σ)` of every kernel point on a
+    /// neighbour at `rel` from its query, 8 lanes at a time (entries from `k` on are 0).
+    #[inline(always)]
+    pub(crate) fn influences(&self, rel: [f32; 3], h: &mut [f32; MAX_KERNEL_POINTS]) {
+        for ([kx, ky, kz], hg) in self.kernel.iter().zip(h.chunks_exact_mut(8)) {
             let mut d2 = [0.0f32; 8];
             for i in 0..8 {
                 let d = rel[0] - kx[i];
@@ -410,13 +400,87 @@ fn kp_accumulate(kp: &Kp, nb: &Neighbours<'_>, acc: &mut [f32]) {
                 d2[i] += d * d;
             }
             for i in 0..8 {
-                hg[i] = (1.0 - d2[i].sqrt() * kp.inv_extent).max(0.0);
+                hg[i] = (1.0 - d2[i].sqrt() * self.inv_extent).max(0.0);
             }
         }
+    }
+}
+
+/// One KPConv with its batch norm folded in, and the activation.
+#[derive(Clone, Debug)]
+struct Kp {
+    lanes: Lanes,
+    cin: usize,
+    dense: Dense,
+}
+
+impl Kp {
+    fn new(block: &ConvBlock, slope: f64) -> Self {
+        let conv = &block.conv;
+        let k = conv.kernel_points.len();
+        let (cin, cout) = (conv.in_channels, conv.out_channels);
+        Self {
+            lanes: Lanes::new(&conv.kernel_points, conv.extent_m),
+            cin,
+            dense: Dense::fold(host(conv.weight.val()), k * cin, cout, None, Some(&block.bn), Some(slope)),
+        }
+    }
+
+    /// Queries `q` with `slots` neighbour rows each into `support` (shadow ≥ support.len()),
+    /// support features `x` `[N, cin]` → `[M, cout]`.
+    fn apply(&self, x: &[f32], q: &[[f32; 3]], support: &[[f32; 3]], rows: &[u32], slots: usize) -> Vec<f32> {
+        let (lanes, cin) = (&self.lanes, self.cin);
+        self.dense.apply_gathered(q.len(), |m, acc| {
+            let nb = Neighbours { x, q: q[m], support, rows: &rows[m * slots..(m + 1) * slots] };
+            aggregate(lanes, cin, &nb, acc);
+        })
+    }
+}
+
+/// One query of a KPConv: its position, its neighbour rows and the support features.
+pub(crate) struct Neighbours<'a> {
+    pub(crate) x: &'a [f32],
+    pub(crate) q: [f32; 3],
+    pub(crate) support: &'a [[f32; 3]],
+    pub(crate) rows: &'a [u32],
+}
+
+/// `acc[k·cin + c] = Σ_j h_k(p_j − q) · f_j[c]` for one query (with AVX2 when the CPU has it).
+pub(crate) fn aggregate(lanes: &Lanes, cin: usize, nb: &Neighbours<'_>, acc: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[allow(unsafe_code)]
+        // SAFETY: the CPU has AVX2 (checked just above), the only feature enabled.
+        unsafe {
+            kp_accumulate_avx2(lanes, cin, nb, acc)
+        };
+        return;
+    }
+    kp_accumulate(lanes, cin, nb, acc);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn kp_accumulate_avx2(lanes: &Lanes, cin: usize, nb: &Neighbours<'_>, acc: &mut [f32]) {
+    kp_accumulate(lanes, cin, nb, acc);
+}
+
+/// `acc[k·cin + c] = Σ_j h_k(p_j − q) · f_j[c]`, with the linear influences of all kernel
+/// points computed 8 lanes at a time, and accumulated without branches (which kernel points
+/// reach a neighbour is unpredictable; a zero influence adds zero).
+#[inline(always)]
+fn kp_accumulate(lanes: &Lanes, cin: usize, nb: &Neighbours<'_>, acc: &mut [f32]) {
+    acc.fill(0.0);
+    let q = nb.q;
+    let mut h = [0.0f32; MAX_KERNEL_POINTS];
+    for &j in nb.rows {
+        let Some(p) = nb.support.get(j as usize) else { continue };
+        lanes.influences([p[0] - q[0], p[1] - q[1], p[2] - q[2]], &mut h);
+        let f = &nb.x[j as usize * cin..(j as usize + 1) * cin];
         if cin >= SKIP_ZERO_INFLUENCES_FROM {
             // wide features: a kernel point out of reach costs a (mispredicted) branch
             // instead of cin multiply-adds of zero; the sums are the same bits either way
-            for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..kp.k]) {
+            for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..lanes.k]) {
                 if hv > 0.0 {
                     for (a, v) in a.iter_mut().zip(f) {
                         *a += hv * v;
@@ -424,7 +488,7 @@ fn kp_accumulate(kp: &Kp, nb: &Neighbours<'_>, acc: &mut [f32]) {
                 }
             }
         } else {
-            for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..kp.k]) {
+            for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..lanes.k]) {
                 for (a, v) in a.iter_mut().zip(f) {
                     *a += hv * v;
                 }
@@ -478,15 +542,15 @@ struct Conv2 {
 
 /// A 2D map as rows `[B·H·W, C]`.
 #[derive(Clone, Debug)]
-struct Rows {
-    x: Vec<f32>,
-    b: usize,
-    h: usize,
-    w: usize,
-    c: usize,
+pub(crate) struct Rows {
+    pub(crate) x: Vec<f32>,
+    pub(crate) b: usize,
+    pub(crate) h: usize,
+    pub(crate) w: usize,
+    pub(crate) c: usize,
 }
 
-fn out_size(n: usize, s: usize) -> usize {
+pub(crate) fn out_size(n: usize, s: usize) -> usize {
     (n - 1) / s + 1
 }
 
@@ -599,33 +663,40 @@ impl Res2 {
 }
 
 /// Bilinear upsampling with aligned corners (as [`crate::unet::upsample_bilinear`]).
-fn upsample(m: &Rows, oh: usize, ow: usize) -> Rows {
-    let taps = |n_out: usize, n_in: usize| -> Vec<[(usize, f32); 2]> {
-        let mat = interpolation_matrix(n_out, n_in);
-        (0..n_out)
-            .map(|i| {
-                let row = &mat[i * n_in..(i + 1) * n_in];
-                let mut t = [(0usize, 0.0f32); 2];
-                let mut k = 0;
-                for (j, &v) in row.iter().enumerate() {
-                    if v != 0.0 && k < 2 {
-                        t[k] = (j, v);
-                        k += 1;
-                    }
+pub(crate) fn upsample(m: &Rows, oh: usize, ow: usize) -> Rows {
+    Rows { x: upsample_rows(&m.x, [m.b, m.h, m.w, m.c], oh, ow), b: m.b, h: oh, w: ow, c: m.c }
+}
+
+/// The two interpolation taps `(input index, weight)` of each of `n_out` outputs (align
+/// corners; a second weight of 0 when the output falls on an input).
+pub(crate) fn bilinear_taps(n_out: usize, n_in: usize) -> Vec<[(usize, f32); 2]> {
+    let mat = interpolation_matrix(n_out, n_in);
+    (0..n_out)
+        .map(|i| {
+            let row = &mat[i * n_in..(i + 1) * n_in];
+            let mut t = [(0usize, 0.0f32); 2];
+            let mut k = 0;
+            for (j, &v) in row.iter().enumerate() {
+                if v != 0.0 && k < 2 {
+                    t[k] = (j, v);
+                    k += 1;
                 }
-                t
-            })
-            .collect()
-    };
-    let (ty, tx) = (taps(oh, m.h), taps(ow, m.w));
-    let c = m.c;
-    let mut out = vec![0.0f32; m.b * oh * ow * c];
+            }
+            t
+        })
+        .collect()
+}
+
+/// [`upsample`] of the rows `x` of `[b, h, w, c]` maps.
+pub(crate) fn upsample_rows(x: &[f32], [b, h, w, c]: [usize; 4], oh: usize, ow: usize) -> Vec<f32> {
+    let (ty, tx) = (bilinear_taps(oh, h), bilinear_taps(ow, w));
+    let mut out = vec![0.0f32; b * oh * ow * c];
     out.par_chunks_mut(ow * c).enumerate().for_each(|(row, o)| {
         let (bi, r) = (row / oh, row % oh);
         // rows first (as the matrix product ah · x), then columns
-        let mut tmp = vec![0.0f32; m.w * c];
+        let mut tmp = vec![0.0f32; w * c];
         for &(j, f) in &ty[r] {
-            let src = &m.x[(bi * m.h + j) * m.w * c..(bi * m.h + j + 1) * m.w * c];
+            let src = &x[(bi * h + j) * w * c..(bi * h + j + 1) * w * c];
             for (t, v) in tmp.iter_mut().zip(src) {
                 *t += f * v;
             }
@@ -638,11 +709,11 @@ fn upsample(m: &Rows, oh: usize, ow: usize) -> Rows {
             }
         }
     });
-    Rows { x: out, b: m.b, h: oh, w: ow, c }
+    out
 }
 
 /// Concatenates the channels of two equal-size row sets: `[a | b]`.
-fn concat(a: &[f32], ca: usize, b: &[f32], cb: usize) -> Vec<f32> {
+pub(crate) fn concat(a: &[f32], ca: usize, b: &[f32], cb: usize) -> Vec<f32> {
     let n = a.len() / ca.max(1);
     let mut out = vec![0.0f32; n * (ca + cb)];
     out.par_chunks_mut(ca + cb).enumerate().for_each(|(r, o)| {
@@ -918,7 +989,7 @@ impl FastNet {
     }
 }
 
-fn sigmoid(x: f32) -> f32 {
+pub(crate) fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
 

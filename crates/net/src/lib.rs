@@ -31,6 +31,7 @@ pub mod error;
 pub mod eval;
 pub mod fast;
 pub mod grid2d;
+pub mod host;
 pub mod infer;
 pub mod info;
 pub mod kernel_points;

@@ -1,0 +1,344 @@
+//! The building blocks of the host training engine on rows `[n, c]`: trainable tensors, linear
+//! maps and batch norm with their backward passes, LeakyReLU's derivative, and the ordered
+//! block reductions that keep every sum independent of the number of threads.
+
+use burn::module::{Param, ParamId, RunningState};
+use burn::nn::{BatchNorm, Linear};
+use burn::prelude::*;
+use rayon::prelude::*;
+
+use crate::fast::{Dense, ROWS, Src, gemm_strided};
+
+/// A trainable tensor copied from the model: its id, its shape, its values and its gradient.
+#[derive(Clone, Debug)]
+pub(crate) struct P {
+    pub(crate) id: ParamId,
+    pub(crate) dims: Vec<usize>,
+    pub(crate) w: Vec<f32>,
+    pub(crate) g: Vec<f32>,
+}
+
+impl P {
+    pub(crate) fn of<const D: usize>(p: &Param<Tensor<D>>) -> Self {
+        let t = p.val();
+        let dims = t.dims().to_vec();
+        let w = host(t);
+        let g = vec![0.0; w.len()];
+        Self { id: p.id, dims, w, g }
+    }
+}
+
+/// The values of a tensor, row-major.
+pub(crate) fn host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().iter::<f32>().collect()
+}
+
+/// Number of fixed row blocks of `n` rows.
+pub(crate) fn blocks(n: usize) -> usize {
+    n.div_ceil(ROWS)
+}
+
+/// `Σ_blocks f(r0, r1)` over the fixed blocks of `n` rows, each giving `len` values, added in
+/// block order: the same bits on any number of threads.
+pub(crate) fn reduce_blocks(n: usize, len: usize, f: impl Fn(usize, usize) -> Vec<f64> + Sync) -> Vec<f64> {
+    let parts: Vec<Vec<f64>> = (0..blocks(n)).into_par_iter().map(|b| f(b * ROWS, ((b + 1) * ROWS).min(n))).collect();
+    let mut acc = vec![0.0f64; len];
+    for p in parts {
+        for (a, v) in acc.iter_mut().zip(p) {
+            *a += v;
+        }
+    }
+    acc
+}
+
+/// `d ← d · LeakyReLU'` given the activation's output `a` (slope > 0: `a < 0` exactly where its
+/// input was; burn's derivative is the slope there and 1 elsewhere).
+pub(crate) fn lrelu_back(d: &mut [f32], a: &[f32], slope: f32) {
+    d.par_chunks_mut(ROWS * 16).zip(a.par_chunks(ROWS * 16)).for_each(|(d, a)| {
+        for (d, &a) in d.iter_mut().zip(a) {
+            if a < 0.0 {
+                *d *= slope;
+            }
+        }
+    });
+}
+
+/// A linear map of rows, `[n, i] → [n, o]` with weights `[i, o]` and an optional bias.
+#[derive(Clone, Debug)]
+pub(crate) struct Lin {
+    pub(crate) w: P,
+    pub(crate) b: Option<P>,
+    pub(crate) i: usize,
+    pub(crate) o: usize,
+    fwd: Dense,
+    bwd: Dense,
+}
+
+impl Lin {
+    pub(crate) fn new(w: P, b: Option<P>) -> Self {
+        let (i, o) = (w.dims[0], w.dims[1]);
+        let mut fwd = Dense::product(w.w.clone(), i, o);
+        if let Some(b) = &b {
+            fwd.b.copy_from_slice(&b.w);
+        }
+        let bwd = Dense::transposed(&w.w, i, o);
+        Self { w, b, i, o, fwd, bwd }
+    }
+
+    pub(crate) fn of(l: &Linear) -> Self {
+        Self::new(P::of(&l.weight), l.bias.as_ref().map(P::of))
+    }
+
+    /// `src·W (+ b)` on `n` rows (gathered from a grid when `src` is one).
+    pub(crate) fn forward(&self, src: Src<'_>, n: usize) -> Vec<f32> {
+        self.fwd.run(src, n)
+    }
+
+    /// `dy·Wᵀ`, `[n, o] → [n, i]`.
+    pub(crate) fn back_input(&self, dy: &[f32]) -> Vec<f32> {
+        self.bwd.apply(dy)
+    }
+
+    /// `dW += srcᵀ·dy` and `db += Σ_rows dy` over `n` rows.
+    pub(crate) fn back_weight(&mut self, src: Src<'_>, dy: &[f32], n: usize) {
+        let (i, o) = (self.i, self.o);
+        let parts: Vec<Vec<f32>> = (0..blocks(n))
+            .into_par_iter()
+            .map(|b| {
+                let (r0, r1) = (b * ROWS, ((b + 1) * ROWS).min(n));
+                let rows = r1 - r0;
+                let a = src.gather(r0, rows, i);
+                let mut part = vec![0.0f32; i * o];
+                // part[i×o] += aᵀ[i×rows] · dy[rows×o]: a is rows×i row-major, so its transpose
+                // has row stride 1 and column stride i
+                gemm_strided(i, rows, o, &a, [1, i], &dy[r0 * o..r1 * o], [o, 1], &mut part);
+                part
+            })
+            .collect();
+        for p in parts {
+            for (g, v) in self.w.g.iter_mut().zip(p) {
+                *g += v;
+            }
+        }
+        if let Some(b) = &mut self.b {
+            let sums = column_sums(dy, o);
+            for (g, s) in b.g.iter_mut().zip(sums) {
+                *g += s as f32;
+            }
+        }
+    }
+
+    /// The trainable tensors.
+    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
+        out.push(&self.w);
+        out.extend(self.b.as_ref());
+    }
+}
+
+/// Per-column sums of rows `[n, c]` (f64, ordered blocks).
+pub(crate) fn column_sums(x: &[f32], c: usize) -> Vec<f64> {
+    let n = x.len() / c.max(1);
+    reduce_blocks(n, c, |r0, r1| {
+        let mut s = vec![0.0f64; c];
+        for row in x[r0 * c..r1 * c].chunks_exact(c) {
+            for (s, &v) in s.iter_mut().zip(row) {
+                *s += f64::from(v);
+            }
+        }
+        s
+    })
+}
+
+/// A batch norm over the rows (statistics per column) in training mode, with its running
+/// statistics: burn's `BatchNorm` rule (running variance biased) or the 2D part's
+/// [`crate::unet::batch_norm_rows`] rule (running variance unbiased).
+#[derive(Clone, Debug)]
+pub(crate) struct Bn {
+    pub(crate) gamma: P,
+    pub(crate) beta: P,
+    mean: RunningState<Tensor<1>>,
+    var: RunningState<Tensor<1>>,
+    momentum: f64,
+    eps: f64,
+    unbiased: bool,
+}
+
+/// What a batch norm's backward pass needs.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct BnCache {
+    xhat: Vec<f32>,
+    inv_std: Vec<f32>,
+}
+
+impl Bn {
+    pub(crate) fn of(bn: &BatchNorm, unbiased: bool) -> Self {
+        Self {
+            gamma: P::of(&bn.gamma),
+            beta: P::of(&bn.beta),
+            mean: bn.running_mean.clone(),
+            var: bn.running_var.clone(),
+            momentum: bn.momentum,
+            eps: bn.epsilon,
+            unbiased,
+        }
+    }
+
+    /// Normalizes the rows `z` `[n, c]` in place with their own statistics, `γ·x̂ + β`, then
+    /// LeakyReLU when `slope` is given; updates the running statistics as burn's training
+    /// forward does.
+    pub(crate) fn forward(&self, z: &mut [f32], slope: Option<f32>) -> BnCache {
+        let c = self.gamma.w.len();
+        let n = z.len() / c;
+        let zs: &[f32] = z;
+        let mean: Vec<f64> = column_sums(zs, c).into_iter().map(|s| s / n as f64).collect();
+        let sq = reduce_blocks(n, c, |r0, r1| {
+            let mut s = vec![0.0f64; c];
+            for row in zs[r0 * c..r1 * c].chunks_exact(c) {
+                for ((s, &v), m) in s.iter_mut().zip(row).zip(&mean) {
+                    let d = f64::from(v) - m;
+                    *s += d * d;
+                }
+            }
+            s
+        });
+        let var: Vec<f64> = sq.into_iter().map(|s| s / n as f64).collect();
+        let inv_std: Vec<f32> = var.iter().map(|v| (1.0 / (v + self.eps).sqrt()) as f32).collect();
+        let mean32: Vec<f32> = mean.iter().map(|&m| m as f32).collect();
+        let mut xhat = vec![0.0f32; z.len()];
+        let (gamma, beta) = (&self.gamma.w, &self.beta.w);
+        z.par_chunks_mut(ROWS * c).zip(xhat.par_chunks_mut(ROWS * c)).for_each(|(z, xh)| {
+            for (zr, xr) in z.chunks_exact_mut(c).zip(xh.chunks_exact_mut(c)) {
+                for j in 0..c {
+                    let x = (zr[j] - mean32[j]) * inv_std[j];
+                    xr[j] = x;
+                    let y = x * gamma[j] + beta[j];
+                    zr[j] = match slope {
+                        Some(s) => crate::fast::lrelu(y, s),
+                        None => y,
+                    };
+                }
+            }
+        });
+        self.update_running(&mean, &var, n);
+        BnCache { xhat, inv_std }
+    }
+
+    /// `(1 − m)·running + m·batch` (the variance times n/(n − 1) under the unbiased rule).
+    fn update_running(&self, mean: &[f64], var: &[f64], n: usize) {
+        let m = self.momentum;
+        let factor = if self.unbiased && n > 1 { n as f64 / (n as f64 - 1.0) } else { 1.0 };
+        for (state, batch, f) in [(&self.mean, mean, 1.0), (&self.var, var, factor)] {
+            let old = state.value_sync();
+            let device = old.device();
+            let old = host(old);
+            let new: Vec<f32> =
+                old.iter().zip(batch).map(|(&o, &b)| ((1.0 - m) * f64::from(o) + m * b * f) as f32).collect();
+            let len = new.len();
+            state.update(Tensor::from_data(TensorData::new(new, [len]), &device));
+        }
+    }
+
+    /// `dy` (the gradient of the normalized output, activation already undone) becomes the
+    /// gradient of the input, in place; accumulates dγ and dβ.
+    pub(crate) fn backward(&mut self, dy: &mut [f32], cache: &BnCache) {
+        let c = self.gamma.w.len();
+        let n = dy.len() / c;
+        let dys: &[f32] = dy;
+        let xhat = &cache.xhat;
+        let sums = reduce_blocks(n, 2 * c, |r0, r1| {
+            let mut s = vec![0.0f64; 2 * c];
+            for (d, x) in dys[r0 * c..r1 * c].chunks_exact(c).zip(xhat[r0 * c..r1 * c].chunks_exact(c)) {
+                for j in 0..c {
+                    s[j] += f64::from(d[j]);
+                    s[c + j] += f64::from(d[j]) * f64::from(x[j]);
+                }
+            }
+            s
+        });
+        for j in 0..c {
+            self.beta.g[j] += sums[j] as f32;
+            self.gamma.g[j] += sums[c + j] as f32;
+        }
+        let mean_d: Vec<f32> = sums[..c].iter().map(|s| (s / n as f64) as f32).collect();
+        let mean_dx: Vec<f32> = sums[c..].iter().map(|s| (s / n as f64) as f32).collect();
+        let scale: Vec<f32> = self.gamma.w.iter().zip(&cache.inv_std).map(|(g, i)| g * i).collect();
+        dy.par_chunks_mut(ROWS * c).zip(xhat.par_chunks(ROWS * c)).for_each(|(d, x)| {
+            for (dr, xr) in d.chunks_exact_mut(c).zip(x.chunks_exact(c)) {
+                for j in 0..c {
+                    dr[j] = scale[j] * (dr[j] - mean_d[j] - xr[j] * mean_dx[j]);
+                }
+            }
+        });
+    }
+
+    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
+        out.push(&self.gamma);
+        out.push(&self.beta);
+    }
+}
+
+/// For each row of a support set, the entries of an `[m, slots]` index matrix that name it
+/// (`query · slots + slot`), in increasing order: the transpose used to turn a gather's
+/// backward scatter into a gather, so that each gradient row is summed by one task in a fixed
+/// order.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Transpose {
+    start: Vec<u32>,
+    entries: Vec<u32>,
+}
+
+impl Transpose {
+    /// Of `rows` (`m × slots`, entries ≥ `support` are the shadow and are left out).
+    pub(crate) fn new(rows: &[u32], support: usize) -> Self {
+        let mut start = vec![0u32; support + 1];
+        for &j in rows {
+            if (j as usize) < support {
+                start[j as usize + 1] += 1;
+            }
+        }
+        for i in 0..support {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut entries = vec![0u32; start[support] as usize];
+        for (e, &j) in rows.iter().enumerate() {
+            if (j as usize) < support {
+                let at = &mut fill[j as usize];
+                entries[*at as usize] = e as u32;
+                *at += 1;
+            }
+        }
+        Self { start, entries }
+    }
+
+    /// The entries naming support row `j`.
+    pub(crate) fn of(&self, j: usize) -> &[u32] {
+        &self.entries[self.start[j] as usize..self.start[j + 1] as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transpose_lists_every_entry_once_in_order() {
+        let rows = [2u32, 0, 5, 2, 1, 2];
+        let t = Transpose::new(&rows, 3);
+        assert_eq!(t.of(0), &[1]);
+        assert_eq!(t.of(1), &[4]);
+        assert_eq!(t.of(2), &[0, 3, 5]);
+    }
+
+    #[test]
+    fn block_sums_do_not_depend_on_the_threads() {
+        let x: Vec<f32> = (0..7 * 3000).map(|i| ((i * 7919) % 1013) as f32 / 1013.0 - 0.5).collect();
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let a = one.install(|| column_sums(&x, 7));
+        let b = two.install(|| column_sums(&x, 7));
+        assert_eq!(a, b);
+        let direct: f64 = x.chunks(7).map(|r| f64::from(r[3])).sum();
+        assert!((a[3] - direct).abs() < 1e-9);
+    }
+}
