@@ -174,11 +174,11 @@ impl Dense {
     /// activation.
     pub(crate) fn block(&self, src: Src<'_>, r0: usize, out: &mut [f32]) {
         match self.o {
-            3 => return narrow::<3>(src, r0, out, self),
-            4 => return narrow::<4>(src, r0, out, self),
-            8 => return narrow::<8>(src, r0, out, self),
-            16 => return narrow::<16>(src, r0, out, self),
-            32 => return narrow::<32>(src, r0, out, self),
+            3 => return narrow::<3, 4>(src, r0, out, self),
+            4 => return narrow::<4, 4>(src, r0, out, self),
+            8 => return narrow::<8, 4>(src, r0, out, self),
+            16 => return narrow::<16, 4>(src, r0, out, self),
+            32 => return narrow::<32, 2>(src, r0, out, self),
             _ => {}
         }
         // wide maps: a packed GEMM on the (gathered) input rows
@@ -294,65 +294,93 @@ impl<'a> Src<'a> {
     }
 }
 
-/// A linear map to N outputs, row by row with the N accumulators in registers (a packed GEMM
-/// spends more time packing than multiplying at these widths). With AVX2 when the CPU has it.
-fn narrow<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) {
+/// A linear map to N outputs, R rows at a time with their R·N accumulators in registers (a
+/// packed GEMM spends more time packing than multiplying at these widths, and R independent
+/// rows keep the multiply-add units busy where one row's chain of additions would wait on
+/// itself). With AVX2 and FMA when the CPU has them.
+fn narrow<const N: usize, const R: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         #[allow(unsafe_code)]
-        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function enables.
+        // SAFETY: the CPU has AVX2 and FMA (checked just above), the features the function
+        // enables.
         unsafe {
-            narrow_avx2::<N>(src, r0, out, d)
+            narrow_fma::<N, R>(src, r0, out, d)
         };
         return;
     }
-    narrow_kernel::<N>(src, r0, out, d);
+    narrow_kernel::<N, R, false>(src, r0, out, d);
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn narrow_avx2<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) {
-    narrow_kernel::<N>(src, r0, out, d);
+#[target_feature(enable = "avx2,fma")]
+fn narrow_fma<const N: usize, const R: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) {
+    narrow_kernel::<N, R, true>(src, r0, out, d);
+}
+
+/// `c + a·b`, fused when `FMA` (where the CPU has it: a software fused multiply-add is slow).
+#[inline(always)]
+fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA { a.mul_add(b, c) } else { c + a * b }
 }
 
 #[inline(always)]
-fn narrow_kernel<const N: usize>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) {
+fn narrow_kernel<const N: usize, const R: usize, const FMA: bool>(src: Src<'_>, r0: usize, out: &mut [f32], d: &Dense) {
     let bias: [f32; N] = d.b.as_slice().try_into().unwrap_or([0.0; N]);
     let (x, c) = src.data();
-    let mut segs = [(0usize, 0usize); 9];
-    for (ri, orow) in out.chunks_exact_mut(N).enumerate() {
-        // two accumulators (even and odd inputs) halve the chain of dependent additions
-        let (mut acc, mut odd) = (bias, [0.0f32; N]);
-        let n = src.segments(r0 + ri, &mut segs);
-        for &(start, at) in &segs[..n] {
-            let seg = &x[start..start + c];
-            let w = &d.w[at * N..(at + c) * N];
-            let mut pairs = seg.chunks_exact(2).zip(w.chunks_exact(2 * N));
-            for (a2, w2) in &mut pairs {
-                let (w0, w1) = w2.split_at(N);
-                let w0: &[f32; N] = w0.try_into().unwrap_or(&[0.0; N]);
-                let w1: &[f32; N] = w1.try_into().unwrap_or(&[0.0; N]);
-                for j in 0..N {
-                    acc[j] += a2[0] * w0[j];
-                    odd[j] += a2[1] * w1[j];
-                }
-            }
-            if c % 2 == 1 {
-                let (av, wrow) = (seg[c - 1], &w[(c - 1) * N..c * N]);
-                for j in 0..N {
-                    acc[j] += av * wrow[j];
-                }
-            }
-        }
-        for j in 0..N {
-            acc[j] += odd[j];
-        }
+    let rows = out.len() / N;
+    let finish = |mut acc: [f32; N], orow: &mut [f32]| {
         if let Some(s) = d.slope {
             for v in &mut acc {
                 *v = lrelu(*v, s);
             }
         }
         orow.copy_from_slice(&acc);
+    };
+    let mut segs = [[(0usize, 0usize); 9]; R];
+    let mut counts = [0usize; R];
+    let mut r = 0;
+    while r < rows {
+        let q = R.min(rows - r);
+        for k in 0..q {
+            counts[k] = src.segments(r0 + r + k, &mut segs[k]);
+        }
+        // rows whose taps line up (all but a grid's border cells) go R at a time
+        let uniform =
+            q == R && (1..R).all(|k| counts[k] == counts[0] && (0..counts[0]).all(|t| segs[k][t].1 == segs[0][t].1));
+        if uniform {
+            let mut acc = [bias; R];
+            for t in 0..counts[0] {
+                let at = segs[0][t].1;
+                let xs: [&[f32]; R] = std::array::from_fn(|k| &x[segs[k][t].0..segs[k][t].0 + c]);
+                for (i, wk) in d.w[at * N..(at + c) * N].chunks_exact(N).enumerate() {
+                    let wk: &[f32; N] = wk.try_into().unwrap_or(&[0.0; N]);
+                    for k in 0..R {
+                        let xv = xs[k][i];
+                        for j in 0..N {
+                            acc[k][j] = madd::<FMA>(xv, wk[j], acc[k][j]);
+                        }
+                    }
+                }
+            }
+            for (k, a) in acc.into_iter().enumerate() {
+                finish(a, &mut out[(r + k) * N..(r + k + 1) * N]);
+            }
+        } else {
+            for k in 0..q {
+                let mut acc = bias;
+                for &(start, at) in &segs[k][..counts[k]] {
+                    let seg = &x[start..start + c];
+                    for (xv, wk) in seg.iter().zip(d.w[at * N..(at + c) * N].chunks_exact(N)) {
+                        for j in 0..N {
+                            acc[j] = madd::<FMA>(*xv, wk[j], acc[j]);
+                        }
+                    }
+                }
+                finish(acc, &mut out[(r + k) * N..(r + k + 1) * N]);
+            }
+        }
+        r += q;
     }
 }
 

@@ -44,6 +44,9 @@ pub struct TrainOptions<'a> {
     pub stop: &'a AtomicBool,
     /// Where the network trains (the CPU by default; a CUDA GPU with the `cuda` feature).
     pub device: crate::ComputeDevice,
+    /// How steps compute their gradients (`None`: the host engine on the CPU, burn's on a
+    /// GPU; see [`Engine::resolve`]).
+    pub engine: Option<Engine>,
 }
 
 /// What the loop reports as it goes.
@@ -94,6 +97,105 @@ pub mod files {
     pub const VAL_LOG: &str = "val.csv";
     /// Training curves.
     pub const CURVES: &str = "curves.png";
+}
+
+/// How a training step computes its gradients.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Engine {
+    /// The host engine ([`crate::host`]): hand-written forward and backward passes on the
+    /// CPU's cores, several times faster than burn's autodiff there. CPU only.
+    #[default]
+    Host,
+    /// burn's autodiff on the training device (the reference; the only engine on a GPU).
+    Burn,
+}
+
+impl Engine {
+    /// The names on the command line.
+    pub const NAMES: [&str; 2] = ["host", "burn"];
+
+    /// The engine for `device` when none is named: the host engine on the CPU, burn's on a
+    /// GPU; a named host engine on a GPU is refused.
+    pub fn resolve(named: Option<Engine>, device: crate::ComputeDevice) -> Result<Engine, crate::NetError> {
+        match (named, device) {
+            (Some(Engine::Host), crate::ComputeDevice::Cuda(_)) => Err(crate::NetError::DeviceUnavailable {
+                device: device.to_string(),
+                reason: "the host engine trains on the CPU only; use `--engine burn` on a GPU".into(),
+            }),
+            (Some(e), _) => Ok(e),
+            (None, crate::ComputeDevice::Cpu) => Ok(Engine::Host),
+            (None, crate::ComputeDevice::Cuda(_)) => Ok(Engine::Burn),
+        }
+    }
+}
+
+impl std::fmt::Display for Engine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Engine::Host => "host",
+            Engine::Burn => "burn",
+        })
+    }
+}
+
+impl std::str::FromStr for Engine {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "host" => Ok(Engine::Host),
+            "burn" => Ok(Engine::Burn),
+            _ => Err(format!("unknown engine `{s}` (known: {})", Engine::NAMES.join(", "))),
+        }
+    }
+}
+
+/// One optimiser step of `model` on a batch with `engine`: the loss values and the updated
+/// model. `grads_device` is the model's device without autodiff (where burn's optimiser takes
+/// gradients). A non-finite total loss leaves the model as it was (the caller reports it).
+#[allow(clippy::too_many_arguments)]
+pub fn train_step(
+    engine: Engine,
+    model: SogmNet,
+    optim: &mut burn::optim::ModuleOptimizer,
+    input: &crate::host::StepInput<'_>,
+    loss: &crate::loss::LossConfig,
+    lr: f64,
+    rng: &mut impl rand::Rng,
+    grads_device: &Device,
+) -> crate::Result<(SogmNet, crate::host::LossValues)> {
+    let (values, grads) = match engine {
+        Engine::Host => {
+            let mut host = crate::host::HostNet::new(&model);
+            let values = host.step(input, loss, rng)?;
+            (values, values.total.is_finite().then(|| host.gradients(grads_device)))
+        }
+        Engine::Burn => {
+            let device = model.device();
+            let b = input.pyramid.batch;
+            let (g, steps) = (model.config.grid.size_cells, model.config.propagation.steps);
+            let all = Tensor::<5>::from_data(TensorData::new(input.sogm.to_vec(), [b, input.times, 3, g, g]), &device);
+            let targets = SogmTargets {
+                labels_3d: input.labels_3d.to_vec(),
+                now: all.clone().narrow(1, input.now, 1).reshape([b, 3, g, g]),
+                future: all.narrow(1, input.now + 1, steps),
+            };
+            let output = model.forward(input.pyramid)?;
+            let parts = sogm_loss(&output, &targets, loss, rng)?;
+            let scalar = |t: &Tensor<1>| t.clone().into_scalar::<f32>();
+            let values = crate::host::LossValues {
+                total: scalar(&parts.total),
+                ce_3d: scalar(&parts.ce_3d),
+                init: scalar(&parts.init),
+                prop: scalar(&parts.prop),
+            };
+            let grads = values.total.is_finite().then(|| GradientsParams::from_grads(parts.total.backward(), &model));
+            (values, grads)
+        }
+    };
+    match grads {
+        Some(grads) => Ok((optim.step(lr, model, grads), values)),
+        None => Ok((model, values)),
+    }
 }
 
 /// SplitMix64 of `seed` and `k` (per-step loss RNG seed).
@@ -165,8 +267,9 @@ pub fn train(
     on_event: &mut dyn FnMut(TrainEvent),
 ) -> DataResult<TrainOutcome> {
     cfg.validate()?;
-    // an unavailable device is refused before anything is written
+    // an unavailable device or engine is refused before anything is written
     let host = opts.device.burn()?;
+    let engine = Engine::resolve(opts.engine, opts.device)?;
     let device = host.clone().autodiff();
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(io_err(out))?;
@@ -209,7 +312,7 @@ pub fn train(
     });
     let limits = BatchLimits { max_points: cfg.batch_points, max_frames: cfg.max_batch_frames };
     let producer = Producer::spawn(Arc::new(roots), sampler, cfg.data.clone(), cfg.net.clone(), limits, cfg.prefetch);
-    let (n_all, steps) = (cfg.data.times(&cfg.net).len(), cfg.net.propagation.steps);
+    let n_all = cfg.data.times(&cfg.net).len();
     let n_past = cfg.data.merged_frames - 1;
     while state.epoch < cfg.epochs {
         while state.step_in_epoch < cfg.steps_per_epoch {
@@ -222,18 +325,17 @@ pub fn train(
             let clock = Instant::now();
             let batch: Batch = producer.next_batch()?;
             let b = batch.pyramid.batch;
-            let g = cfg.net.grid.size_cells;
-            let all = Tensor::<5>::from_data(TensorData::new(batch.sogm.clone(), [b, n_all, 3, g, g]), &device);
-            let targets = SogmTargets {
-                labels_3d: batch.labels_3d.clone(),
-                now: all.clone().narrow(1, n_past, 1).reshape([b, 3, g, g]),
-                future: all.narrow(1, n_past + 1, steps),
+            let input = crate::host::StepInput {
+                pyramid: &batch.pyramid,
+                labels_3d: &batch.labels_3d,
+                sogm: &batch.sogm,
+                times: n_all,
+                now: n_past,
             };
-            let output = model.forward(&batch.pyramid)?;
             let mut rng = ChaCha8Rng::seed_from_u64(mix(cfg.seed, state.global_step));
-            let parts = sogm_loss(&output, &targets, &cfg.loss, &mut rng)?;
-            let scalar = |t: &Tensor<1>| t.clone().into_scalar::<f32>();
-            let loss = scalar(&parts.total);
+            let (stepped, parts) = train_step(engine, model, &mut optim, &input, &cfg.loss, lr, &mut rng, &host)?;
+            model = stepped;
+            let loss = parts.total;
             if !loss.is_finite() {
                 return Err(DataError::NonFiniteLoss {
                     loss,
@@ -242,8 +344,6 @@ pub fn train(
                     frames: batch.frames.join(", "),
                 });
             }
-            let grads = GradientsParams::from_grads(parts.total.backward(), &model);
-            model = optim.step(lr, model, grads);
             if let Some(a) = &mut average {
                 a.update(&model, state.global_step + 1);
             }
@@ -251,9 +351,9 @@ pub fn train(
                 epoch: state.epoch,
                 step: state.global_step,
                 loss,
-                ce_3d: scalar(&parts.ce_3d),
-                init: scalar(&parts.init),
-                prop: scalar(&parts.prop),
+                ce_3d: parts.ce_3d,
+                init: parts.init,
+                prop: parts.prop,
                 lr,
                 frames: b,
                 points: batch.pyramid.num_points(),

@@ -454,6 +454,7 @@ pub(super) fn train_run(
         resume: state.is_some(),
         stop: &stop,
         device: foresee_net::ComputeDevice::Cpu,
+        engine: None,
     };
     let bar = progress::bar_in(multi, quiet, (epochs * steps) as u64, &format!("  {label}"), "steps");
     let t0 = Instant::now();

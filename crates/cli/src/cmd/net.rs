@@ -102,6 +102,10 @@ pub struct TrainArgs {
     /// `--features foresee-net/cuda`; the `paper` preset is meant for a GPU).
     #[arg(long, default_value = "cpu")]
     pub device: foresee_net::ComputeDevice,
+    /// How steps compute their gradients: `host` (hand-written kernels on the CPU's cores, the
+    /// default on the CPU) or `burn` (burn's autodiff: the reference, and the engine on a GPU).
+    #[arg(long)]
+    pub engine: Option<foresee_net::train::Engine>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -304,6 +308,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
         resume: a.resume,
         stop: &stop,
         device: a.device,
+        engine: a.engine,
     };
     let mut frames_done = 0usize;
     let started = std::time::Instant::now();

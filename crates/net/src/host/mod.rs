@@ -94,20 +94,50 @@ impl HostNet {
     /// [`HostNet::gradients`] (added to those of earlier steps on the same copy). The random
     /// negatives of the propagation loss come from `rng`, as in [`crate::loss::sogm_loss`].
     pub fn step(&mut self, input: &StepInput<'_>, cfg: &LossConfig, rng: &mut impl Rng) -> Result<LossValues> {
+        self.step_staged(input, cfg, rng, &mut |_| {})
+    }
+
+    /// [`HostNet::step`] with the wall time of each stage (ms, in order).
+    pub fn step_profiled(
+        &mut self,
+        input: &StepInput<'_>,
+        cfg: &LossConfig,
+        rng: &mut impl Rng,
+    ) -> Result<(LossValues, crate::fast::Stages)> {
+        let mut stages = Vec::new();
+        let mut t = std::time::Instant::now();
+        let v = self.step_staged(input, cfg, rng, &mut |name| {
+            stages.push((name, t.elapsed().as_secs_f64() * 1e3));
+            t = std::time::Instant::now();
+        })?;
+        Ok((v, stages))
+    }
+
+    fn step_staged(
+        &mut self,
+        input: &StepInput<'_>,
+        cfg: &LossConfig,
+        rng: &mut impl Rng,
+        mark: &mut dyn FnMut(&'static str),
+    ) -> Result<LossValues> {
         let pyr = input.pyramid;
         pyr.validate(&self.config)?;
         let t = Transposes::new(pyr);
+        mark("transposes");
         let bb = self.backbone.forward(pyr, &t);
+        mark("backbone forward");
         let n0 = pyr.num_points();
         let c = bb.features().len() / n0.max(1);
         let (grid, arg) = project(bb.features(), c, pyr);
         let (b, g) = (pyr.batch, pyr.grid_size);
         let gv = View { x: &grid, b, h: g, w: g, c };
+        mark("projection");
         let un = self.unet.forward(gv);
         let c0 = self.init_head.i;
         let cells = b * g * g;
         let init = self.init_head.forward(Src::Rows { x: un.y(), c: c0 }, cells);
         let merged = self.merge_head.forward(Src::Rows { x: un.y(), c: c0 }, cells);
+        mark("U-Net forward");
         // the propagation chain: every block's output kept for the backward pass
         let mut chain: Vec<Vec<ResOut>> = Vec::with_capacity(self.steps.len());
         let mut future = Vec::with_capacity(self.steps.len());
@@ -121,6 +151,7 @@ impl HostNet {
             future.push(head.forward(Src::Rows { x, c: c0 }, cells));
             chain.push(outs);
         }
+        mark("propagation forward");
         let logits = loss::Logits {
             logits_3d: &bb.logits.y,
             init: &init,
@@ -137,6 +168,7 @@ impl HostNet {
         };
         let (values, dl) = loss::losses(&logits, &targets, cfg, rng)?;
         drop(logits);
+        mark("losses");
 
         // backward through the chain, last step first
         let mut next: Option<Vec<f32>> = None;
@@ -157,14 +189,17 @@ impl HostNet {
             next = Some(d);
         }
         drop(chain);
+        mark("propagation backward");
         let mut d0 = next.unwrap_or_else(|| vec![0.0; cells * c0]);
         for (head, dh) in [(&mut self.init_head, &dl.init), (&mut self.merge_head, &dl.merged)] {
             head.back_weight(Src::Rows { x: un.y(), c: c0 }, dh, cells);
             d0.iter_mut().zip(head.back_input(dh)).for_each(|(a, b)| *a += b);
         }
         let dgrid = self.unet.backward(gv, un, d0);
+        mark("U-Net backward");
         let dfeat = project_back(&dgrid, &arg, c, n0);
         self.backbone.backward(pyr, &t, bb, dl.logits_3d, dfeat);
+        mark("backbone backward");
         Ok(values)
     }
 

@@ -38,10 +38,8 @@ pub(crate) fn blocks(n: usize) -> usize {
     n.div_ceil(ROWS)
 }
 
-/// `Σ_blocks f(r0, r1)` over the fixed blocks of `n` rows, each giving `len` values, added in
-/// block order: the same bits on any number of threads.
-pub(crate) fn reduce_blocks(n: usize, len: usize, f: impl Fn(usize, usize) -> Vec<f64> + Sync) -> Vec<f64> {
-    let parts: Vec<Vec<f64>> = (0..blocks(n)).into_par_iter().map(|b| f(b * ROWS, ((b + 1) * ROWS).min(n))).collect();
+/// Adds equal-length vectors in order.
+pub(crate) fn add_in_order(parts: Vec<Vec<f64>>, len: usize) -> Vec<f64> {
     let mut acc = vec![0.0f64; len];
     for p in parts {
         for (a, v) in acc.iter_mut().zip(p) {
@@ -49,6 +47,13 @@ pub(crate) fn reduce_blocks(n: usize, len: usize, f: impl Fn(usize, usize) -> Ve
         }
     }
     acc
+}
+
+/// `Σ_blocks f(r0, r1)` over the fixed blocks of `n` rows, each giving `len` values, added in
+/// block order: the same bits on any number of threads.
+pub(crate) fn reduce_blocks(n: usize, len: usize, f: impl Fn(usize, usize) -> Vec<f64> + Sync) -> Vec<f64> {
+    let parts: Vec<Vec<f64>> = (0..blocks(n)).into_par_iter().map(|b| f(b * ROWS, ((b + 1) * ROWS).min(n))).collect();
+    add_in_order(parts, len)
 }
 
 /// `d ← d · LeakyReLU'` given the activation's output `a` (slope > 0: `a < 0` exactly where its
@@ -92,6 +97,49 @@ impl Lin {
     /// `src·W (+ b)` on `n` rows (gathered from a grid when `src` is one).
     pub(crate) fn forward(&self, src: Src<'_>, n: usize) -> Vec<f32> {
         self.fwd.run(src, n)
+    }
+
+    /// [`Lin::forward`] and, per output column, the mean and the sum of squared deviations of
+    /// the output (the batch-norm statistics), taken block by block while each block of rows
+    /// is still in cache (two passes over the block: no cancellation) and combined in f64.
+    pub(crate) fn forward_stats(&self, src: Src<'_>, n: usize) -> (Vec<f32>, Moments) {
+        let o = self.o;
+        let mut z = vec![0.0f32; n * o];
+        let parts: Vec<Moments> = z
+            .par_chunks_mut(ROWS * o)
+            .enumerate()
+            .map(|(blk, out)| {
+                self.fwd.block(src, blk * ROWS, out);
+                Moments::of(out, o)
+            })
+            .collect();
+        (z, Moments::combine(parts))
+    }
+
+    /// `dW += srcᵀ·dy` over rows `r0 .. r0 + rows` (`dy` those rows), into `part` `[i, o]`.
+    pub(crate) fn weight_part(&self, src: Src<'_>, r0: usize, dy: &[f32], part: &mut [f32]) {
+        let rows = dy.len() / self.o;
+        let a = src.gather(r0, rows, self.i);
+        gemm_strided(self.i, rows, self.o, &a, [1, self.i], dy, [self.o, 1], part);
+    }
+
+    /// `dy·Wᵀ` for one block of rows, into `out` `[rows, i]`.
+    pub(crate) fn input_part(&self, dy: &[f32], out: &mut [f32]) {
+        self.bwd.block(Src::Rows { x: dy, c: self.o }, 0, out);
+    }
+
+    /// Adds per-block weight (and bias) gradient parts, in block order.
+    pub(crate) fn add_parts(&mut self, parts: Vec<(Vec<f32>, Vec<f64>)>) {
+        for (w, b) in parts {
+            for (g, v) in self.w.g.iter_mut().zip(w) {
+                *g += v;
+            }
+            if let Some(bias) = &mut self.b {
+                for (g, v) in bias.g.iter_mut().zip(b) {
+                    *g += v as f32;
+                }
+            }
+        }
     }
 
     /// `dy·Wᵀ`, `[n, o] → [n, i]`.
@@ -163,6 +211,79 @@ pub(crate) struct Bn {
     unbiased: bool,
 }
 
+/// Per-column count, mean and sum of squared deviations of a set of rows.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Moments {
+    n: usize,
+    mean: Vec<f64>,
+    m2: Vec<f64>,
+}
+
+impl Moments {
+    /// Of the rows `x` (`c` columns), in two passes.
+    fn of(x: &[f32], c: usize) -> Self {
+        let n = x.len() / c;
+        let mut sum = vec![0.0f32; c];
+        for row in x.chunks_exact(c) {
+            for (s, v) in sum.iter_mut().zip(row) {
+                *s += v;
+            }
+        }
+        let mean: Vec<f32> = sum.iter().map(|s| s / n.max(1) as f32).collect();
+        let mut m2 = vec![0.0f32; c];
+        for row in x.chunks_exact(c) {
+            for ((s, v), m) in m2.iter_mut().zip(row).zip(&mean) {
+                let d = v - m;
+                *s += d * d;
+            }
+        }
+        Self { n, mean: mean.into_iter().map(f64::from).collect(), m2: m2.into_iter().map(f64::from).collect() }
+    }
+
+    /// The moments of the union (Chan, Golub and LeVeque's pairwise update), in order.
+    fn combine(parts: Vec<Moments>) -> Self {
+        let mut acc = Moments::default();
+        for p in parts {
+            if acc.n == 0 {
+                acc = p;
+                continue;
+            }
+            let n = acc.n + p.n;
+            for j in 0..acc.mean.len() {
+                let delta = p.mean[j] - acc.mean[j];
+                acc.m2[j] += p.m2[j] + delta * delta * (acc.n * p.n) as f64 / n as f64;
+                acc.mean[j] += delta * p.n as f64 / n as f64;
+            }
+            acc.n = n;
+        }
+        acc
+    }
+}
+
+/// Per-column sums of `d` and of `d·(z − μ)·inv` over a block of rows: the two sums of a
+/// batch norm's backward pass.
+pub(crate) fn back_sums(d: &[f32], z: &[f32], st: &BnStats) -> Vec<f64> {
+    let c = st.mean.len();
+    let (mut s1, mut s2) = (vec![0.0f32; c], vec![0.0f32; c]);
+    for (dr, zr) in d.chunks_exact(c).zip(z.chunks_exact(c)) {
+        for j in 0..c {
+            let xh = (zr[j] - st.mean[j]) * st.inv[j];
+            s1[j] += dr[j];
+            s2[j] += dr[j] * xh;
+        }
+    }
+    s1.into_iter().chain(s2).map(f64::from).collect()
+}
+
+/// A batch's statistics and the normalization `a·z + b` they give (`a = γ/σ`, `b = β − μ·a`).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct BnStats {
+    pub(crate) mean: Vec<f32>,
+    pub(crate) inv: Vec<f32>,
+    pub(crate) a: Vec<f32>,
+    pub(crate) b: Vec<f32>,
+}
+
 /// What a batch norm's backward pass needs.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct BnCache {
@@ -221,6 +342,35 @@ impl Bn {
         });
         self.update_running(&mean, &var, n);
         BnCache { xhat, inv_std }
+    }
+
+    /// The batch statistics from the moments of `z` (and the running statistics' update):
+    /// the per-column affine map `a·z + b` of the normalization.
+    pub(crate) fn stats(&self, m: &Moments) -> BnStats {
+        let c = self.gamma.w.len();
+        let n = m.n;
+        let var: Vec<f64> = m.m2.iter().map(|s| s / n.max(1) as f64).collect();
+        self.update_running(&m.mean, &var, n);
+        let inv: Vec<f64> = var.iter().map(|v| 1.0 / (v + self.eps).sqrt()).collect();
+        let a: Vec<f32> = (0..c).map(|j| (f64::from(self.gamma.w[j]) * inv[j]) as f32).collect();
+        let b: Vec<f32> = (0..c)
+            .map(|j| (f64::from(self.beta.w[j]) - m.mean[j] * f64::from(self.gamma.w[j]) * inv[j]) as f32)
+            .collect();
+        BnStats { mean: m.mean.iter().map(|&v| v as f32).collect(), inv: inv.iter().map(|&v| v as f32).collect(), a, b }
+    }
+
+    /// From `[Σ du, Σ du·x̂]` over `n` rows: accumulates dβ and dγ, and gives the per-column
+    /// coefficients of `dz = k·(du − md − x̂·mx)` as `(k, md, mx)`.
+    pub(crate) fn back_coefficients(&mut self, sums: &[f64], n: usize, st: &BnStats) -> [Vec<f32>; 3] {
+        let c = self.gamma.w.len();
+        for j in 0..c {
+            self.beta.g[j] += sums[j] as f32;
+            self.gamma.g[j] += sums[c + j] as f32;
+        }
+        let k = self.gamma.w.iter().zip(&st.inv).map(|(g, i)| g * i).collect();
+        let md = sums[..c].iter().map(|s| (s / n as f64) as f32).collect();
+        let mx = sums[c..].iter().map(|s| (s / n as f64) as f32).collect();
+        [k, md, mx]
     }
 
     /// `(1 − m)·running + m·batch` (the variance times n/(n − 1) under the unbiased rule).
