@@ -305,14 +305,12 @@ pub(crate) fn losses(
             let scales: [f32; 3] = std::array::from_fn(|c| (f64::from(coeff[k * classes + c]) / den) as f32);
             let mut t = vec![0.0f32; cells * classes];
             let mut w = vec![0.0f32; cells * classes];
-            for bi in 0..b {
-                let gts: [&[f32]; 3] = std::array::from_fn(|c| slice(bi, tg.now + 1 + k, c));
-                for cell in 0..hw {
-                    let r = bi * hw + cell;
-                    for c in 0..classes {
-                        t[r * classes + c] = gts[c][cell];
-                        w[r * classes + c] = if on[r] { scales[c] * cfg.prop_weight } else { 0.0 };
-                    }
+            for (r, ((tr, wr), &m)) in t.chunks_exact_mut(classes).zip(w.chunks_exact_mut(classes)).zip(&on).enumerate()
+            {
+                let (bi, cell) = (r / hw, r % hw);
+                for c in 0..classes {
+                    tr[c] = slice(bi, tg.now + 1 + k, c)[cell];
+                    wr[c] = if m { scales[c] * cfg.prop_weight } else { 0.0 };
                 }
             }
             weighted_bce(out.future[k], &t, &w, dk)

@@ -56,18 +56,6 @@ pub(crate) fn reduce_blocks(n: usize, len: usize, f: impl Fn(usize, usize) -> Ve
     add_in_order(parts, len)
 }
 
-/// `d ← d · LeakyReLU'` given the activation's output `a` (slope > 0: `a < 0` exactly where its
-/// input was; burn's derivative is the slope there and 1 elsewhere).
-pub(crate) fn lrelu_back(d: &mut [f32], a: &[f32], slope: f32) {
-    d.par_chunks_mut(ROWS * 16).zip(a.par_chunks(ROWS * 16)).for_each(|(d, a)| {
-        for (d, &a) in d.iter_mut().zip(a) {
-            if a < 0.0 {
-                *d *= slope;
-            }
-        }
-    });
-}
-
 /// A linear map of rows, `[n, i] → [n, o]` with weights `[i, o]` and an optional bias.
 #[derive(Clone, Debug)]
 pub(crate) struct Lin {
@@ -220,24 +208,26 @@ pub(crate) struct Moments {
 }
 
 impl Moments {
-    /// Of the rows `x` (`c` columns), in two passes.
+    /// Of the rows `x` (`c` columns), in two passes, summed in f64: a column's mean may be far
+    /// larger than its spread (a KPConv's output has no bias to centre it), and a float32 mean
+    /// over a block would then move the normalized values by a visible fraction.
     fn of(x: &[f32], c: usize) -> Self {
         let n = x.len() / c;
-        let mut sum = vec![0.0f32; c];
+        let mut sum = vec![0.0f64; c];
         for row in x.chunks_exact(c) {
             for (s, v) in sum.iter_mut().zip(row) {
-                *s += v;
+                *s += f64::from(*v);
             }
         }
-        let mean: Vec<f32> = sum.iter().map(|s| s / n.max(1) as f32).collect();
-        let mut m2 = vec![0.0f32; c];
+        let mean: Vec<f64> = sum.iter().map(|s| s / n.max(1) as f64).collect();
+        let mut m2 = vec![0.0f64; c];
         for row in x.chunks_exact(c) {
             for ((s, v), m) in m2.iter_mut().zip(row).zip(&mean) {
-                let d = v - m;
+                let d = f64::from(*v) - m;
                 *s += d * d;
             }
         }
-        Self { n, mean: mean.into_iter().map(f64::from).collect(), m2: m2.into_iter().map(f64::from).collect() }
+        Self { n, mean, m2 }
     }
 
     /// The moments of the union (Chan, Golub and LeVeque's pairwise update), in order.
@@ -284,13 +274,6 @@ pub(crate) struct BnStats {
     pub(crate) b: Vec<f32>,
 }
 
-/// What a batch norm's backward pass needs.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct BnCache {
-    xhat: Vec<f32>,
-    inv_std: Vec<f32>,
-}
-
 impl Bn {
     pub(crate) fn of(bn: &BatchNorm, unbiased: bool) -> Self {
         Self {
@@ -302,46 +285,6 @@ impl Bn {
             eps: bn.epsilon,
             unbiased,
         }
-    }
-
-    /// Normalizes the rows `z` `[n, c]` in place with their own statistics, `γ·x̂ + β`, then
-    /// LeakyReLU when `slope` is given; updates the running statistics as burn's training
-    /// forward does.
-    pub(crate) fn forward(&self, z: &mut [f32], slope: Option<f32>) -> BnCache {
-        let c = self.gamma.w.len();
-        let n = z.len() / c;
-        let zs: &[f32] = z;
-        let mean: Vec<f64> = column_sums(zs, c).into_iter().map(|s| s / n as f64).collect();
-        let sq = reduce_blocks(n, c, |r0, r1| {
-            let mut s = vec![0.0f64; c];
-            for row in zs[r0 * c..r1 * c].chunks_exact(c) {
-                for ((s, &v), m) in s.iter_mut().zip(row).zip(&mean) {
-                    let d = f64::from(v) - m;
-                    *s += d * d;
-                }
-            }
-            s
-        });
-        let var: Vec<f64> = sq.into_iter().map(|s| s / n as f64).collect();
-        let inv_std: Vec<f32> = var.iter().map(|v| (1.0 / (v + self.eps).sqrt()) as f32).collect();
-        let mean32: Vec<f32> = mean.iter().map(|&m| m as f32).collect();
-        let mut xhat = vec![0.0f32; z.len()];
-        let (gamma, beta) = (&self.gamma.w, &self.beta.w);
-        z.par_chunks_mut(ROWS * c).zip(xhat.par_chunks_mut(ROWS * c)).for_each(|(z, xh)| {
-            for (zr, xr) in z.chunks_exact_mut(c).zip(xh.chunks_exact_mut(c)) {
-                for j in 0..c {
-                    let x = (zr[j] - mean32[j]) * inv_std[j];
-                    xr[j] = x;
-                    let y = x * gamma[j] + beta[j];
-                    zr[j] = match slope {
-                        Some(s) => crate::fast::lrelu(y, s),
-                        None => y,
-                    };
-                }
-            }
-        });
-        self.update_running(&mean, &var, n);
-        BnCache { xhat, inv_std }
     }
 
     /// The batch statistics from the moments of `z` (and the running statistics' update):
@@ -388,42 +331,169 @@ impl Bn {
         }
     }
 
-    /// `dy` (the gradient of the normalized output, activation already undone) becomes the
-    /// gradient of the input, in place; accumulates dγ and dβ.
-    pub(crate) fn backward(&mut self, dy: &mut [f32], cache: &BnCache) {
-        let c = self.gamma.w.len();
-        let n = dy.len() / c;
-        let dys: &[f32] = dy;
-        let xhat = &cache.xhat;
-        let sums = reduce_blocks(n, 2 * c, |r0, r1| {
-            let mut s = vec![0.0f64; 2 * c];
-            for (d, x) in dys[r0 * c..r1 * c].chunks_exact(c).zip(xhat[r0 * c..r1 * c].chunks_exact(c)) {
-                for j in 0..c {
-                    s[j] += f64::from(d[j]);
-                    s[c + j] += f64::from(d[j]) * f64::from(x[j]);
-                }
-            }
-            s
-        });
-        for j in 0..c {
-            self.beta.g[j] += sums[j] as f32;
-            self.gamma.g[j] += sums[c + j] as f32;
-        }
-        let mean_d: Vec<f32> = sums[..c].iter().map(|s| (s / n as f64) as f32).collect();
-        let mean_dx: Vec<f32> = sums[c..].iter().map(|s| (s / n as f64) as f32).collect();
-        let scale: Vec<f32> = self.gamma.w.iter().zip(&cache.inv_std).map(|(g, i)| g * i).collect();
-        dy.par_chunks_mut(ROWS * c).zip(xhat.par_chunks(ROWS * c)).for_each(|(d, x)| {
-            for (dr, xr) in d.chunks_exact_mut(c).zip(x.chunks_exact(c)) {
-                for j in 0..c {
-                    dr[j] = scale[j] * (dr[j] - mean_d[j] - xr[j] * mean_dx[j]);
-                }
-            }
-        });
-    }
-
     pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
         out.push(&self.gamma);
         out.push(&self.beta);
+    }
+}
+
+/// A linear map of rows with an optional batch norm after it: the layer of every unary block,
+/// KPConv and 2D convolution of the network (their activations and residuals are arguments).
+///
+/// Forward in two passes over the rows: the product (with the batch-norm moments taken block
+/// by block while each block is in cache), then `act(a·z + b (+ residual))`. Backward in two:
+/// the activation's derivative with the batch-norm sums, then per block the normalization's
+/// gradient, the weight gradient and, when asked, the input gradient `dz·Wᵀ`.
+#[derive(Clone, Debug)]
+pub(crate) struct LinBn {
+    pub(crate) lin: Lin,
+    pub(crate) bn: Option<Bn>,
+}
+
+/// A [`LinBn`]'s output `y` (left empty when nothing reads it), its pre-normalization rows `z`
+/// and the batch statistics (empty without a batch norm).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Normed {
+    pub(crate) y: Vec<f32>,
+    z: Vec<f32>,
+    st: Option<BnStats>,
+}
+
+/// What [`LinBn::backward`] gives: the gradient of the pre-normalization rows (`dz`), the
+/// input gradient when asked (`dz·Wᵀ`), and the gradient at the activation's input (the
+/// residual's) when asked.
+#[derive(Debug)]
+pub(crate) struct Back {
+    pub(crate) dz: Vec<f32>,
+    pub(crate) dx: Option<Vec<f32>>,
+    pub(crate) du: Option<Vec<f32>>,
+}
+
+impl LinBn {
+    pub(crate) fn width(&self) -> usize {
+        self.lin.o
+    }
+
+    /// `y = act(BN(src·W (+ bias)) + residual)` on `n` rows, `act` the LeakyReLU of `slope`.
+    pub(crate) fn forward(&self, src: Src<'_>, n: usize, residual: Option<&[f32]>, slope: Option<f32>) -> Normed {
+        let o = self.lin.o;
+        let (z, st) = match &self.bn {
+            Some(bn) => {
+                let (z, moments) = self.lin.forward_stats(src, n);
+                (z, Some(bn.stats(&moments)))
+            }
+            None => (self.lin.forward(src, n), None),
+        };
+        let mut y = vec![0.0f32; z.len()];
+        y.par_chunks_mut(ROWS * o).zip(z.par_chunks(ROWS * o)).enumerate().for_each(|(blk, (y, z))| {
+            let res = residual.map(|r| &r[blk * ROWS * o..blk * ROWS * o + y.len()]);
+            match &st {
+                Some(st) => {
+                    for (yr, zr) in y.chunks_exact_mut(o).zip(z.chunks_exact(o)) {
+                        for j in 0..o {
+                            yr[j] = st.a[j] * zr[j] + st.b[j];
+                        }
+                    }
+                }
+                None => y.copy_from_slice(z),
+            }
+            if let Some(res) = res {
+                y.iter_mut().zip(res).for_each(|(v, q)| *v += q);
+            }
+            if let Some(s) = slope {
+                y.iter_mut().for_each(|v| *v = crate::fast::lrelu(*v, s));
+            }
+        });
+        let z = if st.is_some() { z } else { Vec::new() };
+        Normed { y, z, st }
+    }
+
+    /// The backward pass of [`LinBn::forward`] on `n` rows, the output `y` given (a block's
+    /// output may live elsewhere); `dx` asks for `dz·Wᵀ`, `keep_du` for the gradient at the
+    /// activation's input.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn backward(
+        &mut self,
+        src: Src<'_>,
+        out: &Normed,
+        y: &[f32],
+        mut dy: Vec<f32>,
+        slope: Option<f32>,
+        dx: bool,
+        keep_du: bool,
+    ) -> Back {
+        let (o, i) = (self.lin.o, self.lin.i);
+        let n = dy.len() / o;
+        // pass 1: through the activation, with the batch-norm sums [Σ du, Σ du·x̂]
+        let parts: Vec<Vec<f64>> = dy
+            .par_chunks_mut(ROWS * o)
+            .enumerate()
+            .map(|(blk, d)| {
+                let at = blk * ROWS * o;
+                if let Some(sl) = slope {
+                    for (dv, &yv) in d.iter_mut().zip(&y[at..]) {
+                        *dv *= if yv < 0.0 { sl } else { 1.0 };
+                    }
+                }
+                match &out.st {
+                    Some(st) => back_sums(d, &out.z[at..at + d.len()], st),
+                    None => Vec::new(),
+                }
+            })
+            .collect();
+        let du = keep_du.then(|| dy.clone());
+        let coeffs = match (&mut self.bn, &out.st) {
+            (Some(bn), Some(st)) => Some(bn.back_coefficients(&add_in_order(parts, 2 * o), n, st)),
+            _ => None,
+        };
+        // pass 2, block by block: the normalization's gradient in place, the weight (and bias)
+        // gradient, the input gradient
+        let mut dxv = if dx { vec![0.0f32; n * i] } else { Vec::new() };
+        let lin = &self.lin;
+        let body = |blk: usize, d: &mut [f32], dxb: Option<&mut [f32]>| {
+            let at = blk * ROWS * o;
+            if let (Some([k, md, mx]), Some(st)) = (&coeffs, &out.st) {
+                for (dr, zr) in d.chunks_exact_mut(o).zip(out.z[at..].chunks_exact(o)) {
+                    for j in 0..o {
+                        let xh = (zr[j] - st.mean[j]) * st.inv[j];
+                        dr[j] = k[j] * (dr[j] - md[j] - xh * mx[j]);
+                    }
+                }
+            }
+            let mut part = vec![0.0f32; i * o];
+            lin.weight_part(src, blk * ROWS, d, &mut part);
+            let bias = if lin.b.is_some() {
+                let mut s = vec![0.0f64; o];
+                for row in d.chunks_exact(o) {
+                    s.iter_mut().zip(row).for_each(|(a, &v)| *a += f64::from(v));
+                }
+                s
+            } else {
+                Vec::new()
+            };
+            if let Some(dxb) = dxb {
+                lin.input_part(d, dxb);
+            }
+            (part, bias)
+        };
+        let parts: Vec<(Vec<f32>, Vec<f64>)> = if dx {
+            dy.par_chunks_mut(ROWS * o)
+                .zip(dxv.par_chunks_mut(ROWS * i))
+                .enumerate()
+                .map(|(blk, (d, dxb))| body(blk, d, Some(dxb)))
+                .collect()
+        } else {
+            dy.par_chunks_mut(ROWS * o).enumerate().map(|(blk, d)| body(blk, d, None)).collect()
+        };
+        self.lin.add_parts(parts);
+        Back { dz: dy, dx: dx.then_some(dxv), du }
+    }
+
+    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
+        self.lin.params(out);
+        if let Some(bn) = &self.bn {
+            bn.params(out);
+        }
     }
 }
 

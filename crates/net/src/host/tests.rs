@@ -386,12 +386,22 @@ fn resnet_block_gradients_at_full_size() {
 /// (the kinks, as above).
 #[test]
 fn backbone_gradients_at_full_size() {
-    let config = NetConfig::cpu();
-    let data = batch(&config, 1, 80_000, 7.0);
-    let m = model(&config);
+    backbone_gradients(&NetConfig::cpu(), 1, 80_000, 7.0, 1e-2);
+}
+
+/// The `tiny` backbone on a batch of two clouds, strictly. (Float32 batch-norm moments
+/// failed this one: a KPConv output's mean is far larger than its spread.)
+#[test]
+fn backbone_gradients_batch_of_two() {
+    backbone_gradients(&NetConfig::tiny(), 2, 3000, 1.6, 1e-3);
+}
+
+fn backbone_gradients(config: &NetConfig, b: usize, points: usize, half_m: f32, tol: f64) {
+    let data = batch(config, b, points, half_m);
+    let m = model(config);
     let device = m.device();
     let n0 = data.pyr.num_points();
-    assert!(n0 > 4 * crate::fast::ROWS, "{n0} points");
+    assert!(n0 > 2 * crate::fast::ROWS, "{n0} points");
     let x = Tensor::from_data(TensorData::new(data.pyr.features.clone(), [n0, 3]), &device);
     let (features, logits) = m.backbone.forward(&data.pyr, x);
     let c = features.dims()[1];
@@ -422,5 +432,35 @@ fn backbone_gradients_at_full_size() {
     let a = Step { losses: [0.0; 4], grads: placed(&m.backbone, &ps) };
     let b = Step { losses: [0.0; 4], grads: burn_grads(&m.backbone, &grads) };
     let (err, at) = worst(&a, &b);
-    assert!(err <= 1e-2, "backbone: {err:.2e} ({at})");
+    assert!(err <= tol, "backbone: {err:.2e} ({at})");
+}
+
+/// One ResNet block on a batch of two maps, strided and not, strictly.
+#[test]
+fn resnet_block_gradients_batch_of_two() {
+    use crate::unet::{Gathers, Map, Resnet2d};
+    let device = Device::flex().autodiff();
+    for (stride, b) in [(1, 1), (1, 2), (2, 2)] {
+        let g = 16;
+        let (ci, co) = (16, if stride == 1 { 16 } else { 32 });
+        let block = Resnet2d::new(ci, co, stride, 0.1, 0.1, &device).map(&mut Fill(7));
+        let n = b * g * g;
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let xv: Vec<f32> = (0..n * ci).map(|_| 2.0 * rng.random::<f32>() - 1.0).collect();
+        let x = Tensor::<2>::from_data(TensorData::new(xv.clone(), [n, ci]), &device).require_grad();
+        let gathers = Gathers::for_unet(b, g, 2, &device);
+        let y = block.forward(&Map { x: x.clone(), b, h: g, w: g }, &gathers);
+        let m = y.x.dims()[0];
+        let wts: Vec<f32> = (0..m * co).map(|_| rng.random::<f32>() - 0.5).collect();
+        let loss = (y.x * Tensor::<2>::from_data(TensorData::new(wts.clone(), [m, co]), &device)).sum();
+        let grads = loss.backward();
+        let dx_burn: Vec<f32> = x.grad(&grads).unwrap().into_data().iter::<f32>().collect();
+        let mut host = super::two::Res::of(&block);
+        let v = super::two::View { x: &xv, b, h: g, w: g, c: ci };
+        let out = host.forward(v);
+        let dx_host = host.backward(v, &out, wts);
+        let d: Vec<f32> = dx_host.iter().zip(&dx_burn).map(|(p, q)| p - q).collect();
+        let err = norm(&d) / norm(&dx_burn);
+        assert!(err <= 1e-4, "stride {stride}, batch {b}: input gradient {err:.2e}");
+    }
 }

@@ -7,7 +7,7 @@ use crate::backbone::{Backbone, ConvBlock, UnaryBlock};
 use crate::fast::{Lanes, MAX_KERNEL_POINTS, Neighbours, ROWS, Src, aggregate, lrelu};
 use crate::pyramid::InputPyramid;
 
-use super::ops::{Bn, BnCache, Lin, P, Transpose, lrelu_back};
+use super::ops::{Bn, Lin, LinBn, Normed, P, Transpose};
 
 /// burn's `BatchNorm` keeps a biased running variance.
 const BURN_RULE: bool = false;
@@ -15,60 +15,28 @@ const BURN_RULE: bool = false;
 /// Linear (+ batch norm) (+ LeakyReLU): [`UnaryBlock`].
 #[derive(Clone, Debug)]
 pub(crate) struct Unary {
-    lin: Lin,
-    bn: Option<Bn>,
+    lb: LinBn,
     slope: Option<f32>,
-}
-
-/// The output of a [`Unary`] and what its backward pass needs.
-#[derive(Clone, Debug)]
-pub(crate) struct UnaryOut {
-    pub(crate) y: Vec<f32>,
-    bn: Option<BnCache>,
 }
 
 impl Unary {
     pub(crate) fn of(u: &UnaryBlock) -> Self {
-        Self {
-            lin: Lin::of(&u.linear),
-            bn: u.bn.as_ref().map(|b| Bn::of(b, BURN_RULE)),
-            slope: u.slope.map(|s| s as f32),
-        }
+        let lb = LinBn { lin: Lin::of(&u.linear), bn: u.bn.as_ref().map(|b| Bn::of(b, BURN_RULE)) };
+        Self { lb, slope: u.slope.map(|s| s as f32) }
     }
 
-    pub(crate) fn forward(&self, x: &[f32]) -> UnaryOut {
-        let n = x.len() / self.lin.i;
-        let mut y = self.lin.forward(Src::Rows { x, c: self.lin.i }, n);
-        let bn = match &self.bn {
-            Some(bn) => Some(bn.forward(&mut y, self.slope)),
-            None => {
-                if let Some(s) = self.slope {
-                    y.par_chunks_mut(ROWS * 16).for_each(|v| v.iter_mut().for_each(|v| *v = lrelu(*v, s)));
-                }
-                None
-            }
-        };
-        UnaryOut { y, bn }
+    pub(crate) fn forward(&self, x: &[f32]) -> Normed {
+        self.lb.forward(Src::Rows { x, c: self.lb.lin.i }, x.len() / self.lb.lin.i, None, self.slope)
     }
 
     /// The gradient of the input `x` from that of the output (`None`: only the weights').
-    pub(crate) fn backward(&mut self, x: &[f32], out: &UnaryOut, mut dy: Vec<f32>, need_dx: bool) -> Option<Vec<f32>> {
-        if let Some(s) = self.slope {
-            lrelu_back(&mut dy, &out.y, s);
-        }
-        if let (Some(bn), Some(cache)) = (&mut self.bn, &out.bn) {
-            bn.backward(&mut dy, cache);
-        }
-        let n = x.len() / self.lin.i;
-        self.lin.back_weight(Src::Rows { x, c: self.lin.i }, &dy, n);
-        need_dx.then(|| self.lin.back_input(&dy))
+    pub(crate) fn backward(&mut self, x: &[f32], out: &Normed, dy: Vec<f32>, need_dx: bool) -> Option<Vec<f32>> {
+        let src = Src::Rows { x, c: self.lb.lin.i };
+        self.lb.backward(src, out, &out.y, dy, self.slope, need_dx, false).dx
     }
 
     pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
-        self.lin.params(out);
-        if let Some(bn) = &self.bn {
-            bn.params(out);
-        }
+        self.lb.params(out);
     }
 }
 
@@ -82,17 +50,17 @@ pub(crate) struct Geo<'a> {
     pub(crate) t: &'a Transpose,
 }
 
-/// A KPConv (weights `[K·Cin, Cout]`, no bias).
+/// A KPConv's aggregation (its weights are a [`LinBn`] of the block).
 #[derive(Clone, Debug)]
 struct Kp {
-    lin: Lin,
     lanes: Lanes,
     cin: usize,
 }
 
 impl Kp {
-    /// `(acc [M, K·Cin], out [M, Cout])` of support features `x`.
-    fn forward(&self, x: &[f32], geo: Geo<'_>) -> (Vec<f32>, Vec<f32>) {
+    /// `acc [M, K·Cin]`: per query and kernel point, the influence-weighted sum of its
+    /// neighbours' features `x`.
+    fn aggregate(&self, x: &[f32], geo: Geo<'_>) -> Vec<f32> {
         let (k, cin, m) = (self.lanes.k, self.cin, geo.q.len());
         let mut acc = vec![0.0f32; m * k * cin];
         acc.par_chunks_mut(ROWS * k * cin).enumerate().for_each(|(blk, a)| {
@@ -103,18 +71,13 @@ impl Kp {
                 aggregate(&self.lanes, cin, &nb, row);
             }
         });
-        let out = self.lin.forward(Src::Rows { x: &acc, c: k * cin }, m);
-        (acc, out)
+        acc
     }
 
-    /// Accumulates dW; returns the gradient of the support features when asked.
-    fn backward(&mut self, acc: &[f32], dz: &[f32], geo: Geo<'_>, need_dx: bool) -> Option<Vec<f32>> {
+    /// The adjoint of [`Kp::aggregate`]: the gradient of the support features from that of
+    /// `acc`, each support row summing over the queries that read it (the transpose).
+    fn scatter(&self, dacc: &[f32], geo: Geo<'_>) -> Vec<f32> {
         let (k, cin) = (self.lanes.k, self.cin);
-        self.lin.back_weight(Src::Rows { x: acc, c: k * cin }, dz, geo.q.len());
-        if !need_dx {
-            return None;
-        }
-        let dacc = self.lin.back_input(dz);
         let mut dx = vec![0.0f32; geo.s.len() * cin];
         let lanes = &self.lanes;
         dx.par_chunks_mut(ROWS * cin).enumerate().for_each(|(blk, d)| {
@@ -137,7 +100,7 @@ impl Kp {
                 }
             }
         });
-        Some(dx)
+        dx
     }
 }
 
@@ -145,9 +108,12 @@ impl Kp {
 #[derive(Clone, Debug)]
 pub(crate) struct Block {
     unary1: Option<Unary>,
-    conv: Kp,
-    bn: Bn,
-    unary2: Option<Unary>,
+    kp: Kp,
+    /// The KPConv's weights with the block's batch norm after them.
+    conv: LinBn,
+    /// `resnetb`'s output projection (batch norm, no activation of its own: the residual's
+    /// LeakyReLU comes after the sum).
+    unary2: Option<LinBn>,
     shortcut: Option<Unary>,
     simple: bool,
     strided: bool,
@@ -158,16 +124,16 @@ pub(crate) struct Block {
 #[derive(Clone, Debug)]
 pub(crate) struct BlockOut {
     pub(crate) y: Vec<f32>,
-    u1: Option<UnaryOut>,
+    u1: Option<Normed>,
     acc: Vec<f32>,
-    bn: BnCache,
-    /// The KPConv branch after its batch norm and activation (the block's output when simple).
-    h: Vec<f32>,
-    u2: Option<UnaryOut>,
+    /// The KPConv branch after its batch norm and activation (its `y` moved to the block's
+    /// output when simple).
+    h: Normed,
+    u2: Option<Normed>,
     /// The max-pooled shortcut input and, per value, the winning slot (`u16::MAX`: the zero
     /// shadow).
     pool: Option<(Vec<f32>, Vec<u16>)>,
-    sc: Option<UnaryOut>,
+    sc: Option<Normed>,
 }
 
 impl Block {
@@ -175,13 +141,12 @@ impl Block {
         let conv = &b.conv;
         Self {
             unary1: b.unary1.as_ref().map(Unary::of),
-            conv: Kp {
-                lin: Lin::new(P::of(&conv.weight), None),
-                lanes: Lanes::new(&conv.kernel_points, conv.extent_m),
-                cin: conv.in_channels,
-            },
-            bn: Bn::of(&b.bn, BURN_RULE),
-            unary2: b.unary2.as_ref().map(Unary::of),
+            kp: Kp { lanes: Lanes::new(&conv.kernel_points, conv.extent_m), cin: conv.in_channels },
+            conv: LinBn { lin: Lin::new(P::of(&conv.weight), None), bn: Some(Bn::of(&b.bn, BURN_RULE)) },
+            unary2: b
+                .unary2
+                .as_ref()
+                .map(|u| LinBn { lin: Lin::of(&u.linear), bn: u.bn.as_ref().map(|b| Bn::of(b, BURN_RULE)) }),
             shortcut: b.shortcut.as_ref().map(Unary::of),
             simple: b.simple,
             strided: b.strided,
@@ -192,28 +157,34 @@ impl Block {
     pub(crate) fn forward(&self, x: &[f32], geo: Geo<'_>) -> BlockOut {
         let u1 = self.unary1.as_ref().map(|u| u.forward(x));
         let hin = u1.as_ref().map_or(x, |u| &u.y);
-        let (acc, mut h) = self.conv.forward(hin, geo);
-        let bn = self.bn.forward(&mut h, Some(self.slope));
+        let acc = self.kp.aggregate(hin, geo);
+        let kc = self.conv.lin.i;
+        let mut h = self.conv.forward(Src::Rows { x: &acc, c: kc }, geo.q.len(), None, Some(self.slope));
         if self.simple {
-            return BlockOut { y: h.clone(), u1, acc, bn, h, u2: None, pool: None, sc: None };
+            let y = std::mem::take(&mut h.y);
+            return BlockOut { y, u1, acc, h, u2: None, pool: None, sc: None };
         }
-        let u2 = self.unary2.as_ref().map(|u| u.forward(&h));
         let cin = x.len() / geo.s.len().max(1);
         let pool = self.strided.then(|| max_pool(x, cin, geo));
         let sin = pool.as_ref().map_or(x, |p| &p.0);
         let sc = self.shortcut.as_ref().map(|u| u.forward(sin));
         let short = sc.as_ref().map_or(sin, |s| &s.y);
-        let main = u2.as_ref().map_or(&h, |u| &u.y);
-        let mut y = vec![0.0f32; main.len()];
-        let slope = self.slope;
-        y.par_chunks_mut(ROWS * 16).zip(main.par_chunks(ROWS * 16)).zip(short.par_chunks(ROWS * 16)).for_each(
-            |((y, a), b)| {
-                for ((y, a), b) in y.iter_mut().zip(a).zip(b) {
-                    *y = lrelu(a + b, slope);
-                }
-            },
-        );
-        BlockOut { y, u1, acc, bn, h, u2, pool, sc }
+        // the output projection, the residual and the activation in one pass
+        let (mut u2, y) = match &self.unary2 {
+            Some(u) => {
+                let mut o = u.forward(Src::Rows { x: &h.y, c: u.lin.i }, geo.q.len(), Some(short), Some(self.slope));
+                let y = std::mem::take(&mut o.y);
+                (Some(o), y)
+            }
+            None => {
+                let y = h.y.iter().zip(short).map(|(a, b)| lrelu(a + b, self.slope)).collect();
+                (None, y)
+            }
+        };
+        if let Some(u) = &mut u2 {
+            u.y = Vec::new();
+        }
+        BlockOut { y, u1, acc, h, u2, pool, sc }
     }
 
     /// The gradient of the block's input `x` from that of its output (`None` unless asked).
@@ -225,23 +196,32 @@ impl Block {
         dy: Vec<f32>,
         need_dx: bool,
     ) -> Option<Vec<f32>> {
-        let mut dv = dy;
+        let slope = Some(self.slope);
+        // the output projection and the residual (or, when simple, nothing: the output is the
+        // KPConv branch's activation)
         let (dh, dshort) = if self.simple {
-            // the output is the KPConv branch's activation itself
-            (dv, None)
+            (dy, None)
         } else {
-            lrelu_back(&mut dv, &out.y, self.slope);
-            let dmain = match (&mut self.unary2, &out.u2) {
-                (Some(u), Some(o)) => u.backward(&out.h, o, dv.clone(), true).unwrap_or_default(),
-                _ => dv.clone(),
-            };
-            (dmain, Some(dv))
+            match (&mut self.unary2, &out.u2) {
+                (Some(u), Some(o)) => {
+                    let src = Src::Rows { x: &out.h.y, c: u.lin.i };
+                    let b = u.backward(src, o, &out.y, dy, slope, true, true);
+                    (b.dx.unwrap_or_default(), b.du)
+                }
+                _ => {
+                    let mut d = dy;
+                    d.iter_mut().zip(&out.y).for_each(|(d, &y)| *d *= if y < 0.0 { self.slope } else { 1.0 });
+                    (d.clone(), Some(d))
+                }
+            }
         };
-        // the KPConv branch: activation, batch norm, convolution, unary1
-        let mut dk = dh;
-        lrelu_back(&mut dk, &out.h, self.slope);
-        self.bn.backward(&mut dk, &out.bn);
-        let dhin = self.conv.backward(&out.acc, &dk, geo, need_dx || self.unary1.is_some());
+        // the KPConv branch: activation, batch norm, the product with the weights, the
+        // aggregation, unary1
+        let kc = self.conv.lin.i;
+        let hy = if self.simple { &out.y } else { &out.h.y };
+        let need_hin = need_dx || self.unary1.is_some();
+        let b = self.conv.backward(Src::Rows { x: &out.acc, c: kc }, &out.h, hy, dh, slope, need_hin, false);
+        let dhin = b.dx.map(|dacc| self.kp.scatter(&dacc, geo));
         let mut dx = match (&mut self.unary1, &out.u1) {
             (Some(u), Some(o)) => u.backward(x, o, dhin.unwrap_or_default(), need_dx),
             _ => dhin,
@@ -266,9 +246,11 @@ impl Block {
         if let Some(u) = &self.unary1 {
             u.params(out);
         }
-        self.conv.lin.params(out);
-        self.bn.params(out);
-        for u in [&self.unary2, &self.shortcut].into_iter().flatten() {
+        self.conv.params(out);
+        if let Some(u) = &self.unary2 {
+            u.params(out);
+        }
+        if let Some(u) = &self.shortcut {
             u.params(out);
         }
     }
@@ -359,10 +341,10 @@ pub(crate) struct Backbone3 {
 pub(crate) struct BackboneOut {
     enc: Vec<BlockOut>,
     /// Per decoder step: its input (upsampled ⊕ skip) and its output.
-    dec: Vec<(Vec<f32>, UnaryOut)>,
-    mlp: UnaryOut,
+    dec: Vec<(Vec<f32>, Normed)>,
+    mlp: Normed,
     /// The 3D logits.
-    pub(crate) logits: UnaryOut,
+    pub(crate) logits: Normed,
 }
 
 impl BackboneOut {
@@ -408,7 +390,7 @@ impl Backbone3 {
             enc.push(s);
             enc.push(r);
         }
-        let mut dec: Vec<(Vec<f32>, UnaryOut)> = Vec::new();
+        let mut dec: Vec<(Vec<f32>, Normed)> = Vec::new();
         for (d, l) in (0..nl - 1).rev().enumerate() {
             let coarse = dec.last().map_or_else(|| &enc[enc.len() - 1].y[..], |p| &p.1.y[..]);
             let skip = &enc[if l == 0 { 0 } else { 2 * l }].y;

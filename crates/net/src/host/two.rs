@@ -4,11 +4,11 @@
 
 use rayon::prelude::*;
 
-use crate::fast::{ROWS, Src, bilinear_taps, concat, lrelu, out_size, upsample_rows};
+use crate::fast::{ROWS, Src, bilinear_taps, concat, out_size, upsample_rows};
 use crate::pyramid::InputPyramid;
 use crate::unet::{ConvBn, PropagationBlock, Resnet2d, Unet};
 
-use super::ops::{Bn, BnStats, P};
+use super::ops::{Bn, LinBn, Normed, P};
 
 /// The 2D batch norms ([`crate::unet::batch_norm_rows`]) keep an unbiased running variance.
 const ROW_RULE: bool = true;
@@ -29,18 +29,13 @@ impl<'a> View<'a> {
     }
 }
 
-/// A `k×k` convolution (k = 1 or 3, stride s) with its batch norm and an optional LeakyReLU.
-///
-/// Forward in two passes over the rows: the product with the batch-norm sums taken block by
-/// block, then `act(a·z + b (+ residual))`. Backward in two or three: the activation's
-/// derivative with the batch-norm sums, then per block the normalization's gradient, the
-/// weight gradient and (1×1) the input gradient; a 3×3 convolution's input gradient is the
+/// A `k×k` convolution (k = 1 or 3, stride s) with its batch norm and an optional LeakyReLU:
+/// a [`LinBn`] on the im2col rows of the map. A 3×3 convolution's input gradient is the
 /// convolution of the gradient with the flipped, transposed kernel (stride 1) or the im2col
 /// adjoint (stride 2).
 #[derive(Clone, Debug)]
 pub(crate) struct ConvBnH {
-    lin: super::ops::Lin,
-    bn: Bn,
+    lb: LinBn,
     kernel: usize,
     stride: usize,
     slope: Option<f32>,
@@ -48,13 +43,10 @@ pub(crate) struct ConvBnH {
     flip: Option<crate::fast::Dense>,
 }
 
-/// A [`ConvBnH`]'s pre-normalization rows `z`, its output `y` (left empty when nothing reads
-/// it), the batch statistics, and the output size.
+/// A [`ConvBnH`]'s output rows and caches, and the output size.
 #[derive(Clone, Debug)]
 pub(crate) struct CbOut {
-    z: Vec<f32>,
-    pub(crate) y: Vec<f32>,
-    st: BnStats,
+    pub(crate) n: Normed,
     pub(crate) h: usize,
     pub(crate) w: usize,
 }
@@ -75,11 +67,12 @@ impl ConvBnH {
             }
             crate::fast::Dense::product(w, 9 * co, ci)
         });
-        Self { lin, bn: Bn::of(&cb.bn, ROW_RULE), kernel, stride, slope: slope.map(|s| s as f32), flip }
+        let lb = LinBn { lin, bn: Some(Bn::of(&cb.bn, ROW_RULE)) };
+        Self { lb, kernel, stride, slope: slope.map(|s| s as f32), flip }
     }
 
     fn out_width(&self) -> usize {
-        self.lin.o
+        self.lb.width()
     }
 
     fn src<'a>(&self, v: View<'a>) -> (Src<'a>, usize, usize) {
@@ -100,36 +93,12 @@ impl ConvBnH {
     /// `y = act(BN(conv(v)) + residual)`, `act` LeakyReLU of `slope` when given.
     fn forward_res(&self, v: View<'_>, residual: Option<&[f32]>, slope: Option<f32>) -> CbOut {
         let (src, ho, wo) = self.src(v);
-        let n = v.b * ho * wo;
-        let (z, moments) = self.lin.forward_stats(src, n);
-        let st = self.bn.stats(&moments);
-        let o = self.lin.o;
-        let mut y = vec![0.0f32; z.len()];
-        let (a, b) = (&st.a, &st.b);
-        y.par_chunks_mut(ROWS * o).zip(z.par_chunks(ROWS * o)).enumerate().for_each(|(blk, (y, z))| {
-            let res = residual.map(|r| &r[blk * ROWS * o..blk * ROWS * o + y.len()]);
-            for (r, (yr, zr)) in y.chunks_exact_mut(o).zip(z.chunks_exact(o)).enumerate() {
-                for j in 0..o {
-                    yr[j] = a[j] * zr[j] + b[j];
-                }
-                if let Some(res) = res {
-                    for (v, q) in yr.iter_mut().zip(&res[r * o..(r + 1) * o]) {
-                        *v += q;
-                    }
-                }
-                if let Some(s) = slope {
-                    for v in yr.iter_mut() {
-                        *v = lrelu(*v, s);
-                    }
-                }
-            }
-        });
-        CbOut { z, y, st, h: ho, w: wo }
+        CbOut { n: self.lb.forward(src, v.b * ho * wo, residual, slope), h: ho, w: wo }
     }
 
     /// The gradient of the input map from that of the output (`None` unless asked).
     pub(crate) fn backward(&mut self, v: View<'_>, out: &CbOut, dy: Vec<f32>, need_dx: bool) -> Option<Vec<f32>> {
-        self.backward_res(v, out, &out.y, dy, self.slope, need_dx, false).0
+        self.backward_res(v, out, &out.n.y, dy, self.slope, need_dx, false).0
     }
 
     /// [`ConvBnH::backward`] of [`ConvBnH::forward_res`], with the output `y` given (a block's
@@ -141,81 +110,29 @@ impl ConvBnH {
         v: View<'_>,
         out: &CbOut,
         y: &[f32],
-        mut dy: Vec<f32>,
+        dy: Vec<f32>,
         slope: Option<f32>,
         need_dx: bool,
         keep_du: bool,
     ) -> (Option<Vec<f32>>, Option<Vec<f32>>) {
-        let (o, i) = (self.lin.o, self.lin.i);
-        let n = out.z.len() / o;
-        let st = &out.st;
-        // pass 1: through the activation, with the batch-norm sums [Σ du, Σ du·x̂]
-        let parts: Vec<Vec<f64>> = dy
-            .par_chunks_mut(ROWS * o)
-            .enumerate()
-            .map(|(blk, d)| {
-                let at = blk * ROWS * o;
-                if let Some(sl) = slope {
-                    for (dv, &yv) in d.iter_mut().zip(&y[at..]) {
-                        *dv *= if yv < 0.0 { sl } else { 1.0 };
-                    }
-                }
-                super::ops::back_sums(d, &out.z[at..at + d.len()], st)
-            })
-            .collect();
-        let sums = super::ops::add_in_order(parts, 2 * o);
-        let [k, md, mx] = self.bn.back_coefficients(&sums, n, st);
-        let du = keep_du.then(|| dy.clone());
-        // pass 2: the normalization's gradient in place, the weight gradient, and a 1×1
-        // convolution's input gradient, block by block
-        let (src, _, _) = self.src(v);
+        let (src, ho, wo) = self.src(v);
         let direct = need_dx && self.kernel == 1 && self.stride == 1;
-        let mut dx = if direct { vec![0.0f32; n * i] } else { Vec::new() };
-        let lin = &self.lin;
-        let body = |blk: usize, d: &mut [f32], dxb: Option<&mut [f32]>| {
-            let at = blk * ROWS * o;
-            for (dr, zr) in d.chunks_exact_mut(o).zip(out.z[at..].chunks_exact(o)) {
-                for j in 0..o {
-                    let xh = (zr[j] - st.mean[j]) * st.inv[j];
-                    dr[j] = k[j] * (dr[j] - md[j] - xh * mx[j]);
-                }
-            }
-            let mut part = vec![0.0f32; i * o];
-            lin.weight_part(src, blk * ROWS, d, &mut part);
-            if let Some(dxb) = dxb {
-                lin.input_part(d, dxb);
-            }
-            (part, Vec::new())
-        };
-        let parts: Vec<(Vec<f32>, Vec<f64>)> = if direct {
-            dy.par_chunks_mut(ROWS * o)
-                .zip(dx.par_chunks_mut(ROWS * i))
-                .enumerate()
-                .map(|(blk, (d, dxb))| body(blk, d, Some(dxb)))
-                .collect()
-        } else {
-            dy.par_chunks_mut(ROWS * o).enumerate().map(|(blk, d)| body(blk, d, None)).collect()
-        };
-        self.lin.add_parts(parts);
-        if !need_dx {
-            return (None, du);
+        let b = self.lb.backward(src, &out.n, y, dy, slope, direct, keep_du);
+        if !need_dx || direct {
+            return (b.dx, b.du);
         }
-        if direct {
-            return (Some(dx), du);
-        }
+        let o = self.lb.width();
         let dx = match &self.flip {
-            Some(flip) => flip.run(Src::Grid { x: &dy, c: o, h: v.h, w: v.w, s: 1, ho: v.h, wo: v.w, k3: true }, n),
-            None => {
-                let (_, ho, wo) = self.src(v);
-                col2im(&self.lin.back_input(&dy), v, ho, wo, self.kernel == 3, self.stride)
+            Some(flip) => {
+                flip.run(Src::Grid { x: &b.dz, c: o, h: v.h, w: v.w, s: 1, ho: v.h, wo: v.w, k3: true }, v.b * ho * wo)
             }
+            None => col2im(&self.lb.lin.back_input(&b.dz), v, ho, wo, self.kernel == 3, self.stride),
         };
-        (Some(dx), du)
+        (Some(dx), b.du)
     }
 
     pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
-        self.lin.params(out);
-        self.bn.params(out);
+        self.lb.params(out);
     }
 }
 
@@ -287,14 +204,14 @@ impl Res {
 
     pub(crate) fn forward(&self, v: View<'_>) -> ResOut {
         let r = self.reduce.forward(v);
-        let m = self.conv.forward(v.with(&r.y, r.h, r.w, self.reduce.out_width()));
+        let m = self.conv.forward(v.with(&r.n.y, r.h, r.w, self.reduce.out_width()));
         let mut s = self.shortcut.as_ref().map(|sc| sc.forward_res(v, None, None));
-        let short = s.as_ref().map_or(v.x, |s| &s.y[..]);
-        let mid = v.with(&m.y, m.h, m.w, self.conv.out_width());
+        let short = s.as_ref().map_or(v.x, |s| &s.n.y[..]);
+        let mid = v.with(&m.n.y, m.h, m.w, self.conv.out_width());
         let mut e = self.expand.forward_res(mid, Some(short), Some(self.slope));
-        let y = std::mem::take(&mut e.y);
+        let y = std::mem::take(&mut e.n.y);
         if let Some(s) = &mut s {
-            s.y = Vec::new();
+            s.n.y = Vec::new();
         }
         let (h, w, c) = (m.h, m.w, self.expand.out_width());
         ResOut { y, h, w, c, r, m, e, s }
@@ -302,10 +219,10 @@ impl Res {
 
     /// The gradient of the block's input from that of its output.
     pub(crate) fn backward(&mut self, v: View<'_>, out: &ResOut, dy: Vec<f32>) -> Vec<f32> {
-        let mid = v.with(&out.m.y, out.m.h, out.m.w, self.conv.out_width());
+        let mid = v.with(&out.m.n.y, out.m.h, out.m.w, self.conv.out_width());
         // the expansion's activation is the block's: its output is the block's output
         let (dm, du) = self.expand.backward_res(mid, &out.e, &out.y, dy, Some(self.slope), true, true);
-        let red = v.with(&out.r.y, out.r.h, out.r.w, self.reduce.out_width());
+        let red = v.with(&out.r.n.y, out.r.h, out.r.w, self.reduce.out_width());
         let dr = self.conv.backward(red, &out.m, dm.unwrap_or_default(), true).unwrap_or_default();
         let mut dx = self.reduce.backward(v, &out.r, dr, true).unwrap_or_default();
         let du = du.unwrap_or_default();
@@ -380,7 +297,7 @@ impl UnetOut {
     /// The output map's rows.
     pub(crate) fn y(&self) -> &[f32] {
         match self.dec.last() {
-            Some(d) => &d.2.y,
+            Some(d) => &d.2.n.y,
             None => self.blocks.last().and_then(|l| l.last()).map_or(&[], |b| &b.y),
         }
     }
@@ -410,7 +327,7 @@ impl Unet2 {
         for (d, l) in (0..levels.saturating_sub(1)).rev().enumerate() {
             let top = blocks[levels - 1].last().map(|b| (&b.y[..], b.h, b.w, b.c));
             let (x, h, w, c) = match dec.last() {
-                Some((_, [_, _], o)) => (&o.y[..], o.h, o.w, self.decoder[d - 1].out_width()),
+                Some((_, [_, _], o)) => (&o.n.y[..], o.h, o.w, self.decoder[d - 1].out_width()),
                 None => top.unwrap_or((&[], 0, 0, 0)),
             };
             let skip = blocks[l].last().unwrap_or_else(|| unreachable!("every level has a block"));
@@ -560,115 +477,6 @@ mod tests {
             let back = upsample_back(&y, dims, oh, ow);
             let (l, r) = (dot(&up, &y), dot(&x, &back));
             assert!((l - r).abs() < 1e-4 * (1.0 + l.abs()), "{l} vs {r}");
-        }
-    }
-}
-
-#[cfg(test)]
-mod timing {
-    use super::*;
-    use std::time::Instant;
-
-    /// `cargo test --release -p foresee-net --lib block_timing -- --ignored --nocapture`
-    #[test]
-    #[ignore]
-    fn block_timing() {
-        let device = burn::prelude::Device::flex().autodiff();
-        let block = Resnet2d::new(32, 32, 1, 0.1, 0.1, &device);
-        let (g, c) = (95, 32);
-        let x: Vec<f32> = (0..g * g * c).map(|i| ((i * 7919) % 1013) as f32 / 1013.0 - 0.5).collect();
-        let v = View { x: &x, b: 1, h: g, w: g, c };
-        for threads in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| {
-                let mut h = Res::of(&block);
-                let time = |name: &str, f: &mut dyn FnMut()| {
-                    f();
-                    let mut v: Vec<f64> = (0..15)
-                        .map(|_| {
-                            let t = Instant::now();
-                            f();
-                            t.elapsed().as_secs_f64() * 1e3
-                        })
-                        .collect();
-                    v.sort_by(f64::total_cmp);
-                    eprintln!("{threads} threads: {name:<28} {:7.3} ms", v[7]);
-                };
-                let hh = h.clone();
-                time("block forward", &mut || {
-                    std::hint::black_box(hh.forward(v));
-                });
-                let out = h.forward(v);
-                time("block backward", &mut || {
-                    std::hint::black_box(h.backward(v, &out, x.clone()));
-                });
-                let (src, _, _) = hh.reduce.src(v);
-                time("  1×1 32→8 product+sums", &mut || {
-                    std::hint::black_box(hh.reduce.lin.forward_stats(src, g * g));
-                });
-                let rv = v.with(&out.r.y, g, g, 8);
-                let (src3, _, _) = hh.conv.src(rv);
-                time("  3×3 8→8 product+sums", &mut || {
-                    std::hint::black_box(hh.conv.lin.forward_stats(src3, g * g));
-                });
-                let mv = v.with(&out.m.y, g, g, 8);
-                let (src1, _, _) = hh.expand.src(mv);
-                time("  1×1 8→32 product+sums", &mut || {
-                    std::hint::black_box(hh.expand.lin.forward_stats(src1, g * g));
-                });
-                let mut e2 = hh.expand.clone();
-                time("  expand backward (keep du)", &mut || {
-                    std::hint::black_box(e2.backward_res(mv, &out.e, &out.y, x.clone(), Some(0.1), true, true));
-                });
-                let mut c2 = hh.conv.clone();
-                let d8: Vec<f32> = out.m.y.clone();
-                time("  3×3 backward (flip)", &mut || {
-                    std::hint::black_box(c2.backward(rv, &out.m, d8.clone(), true));
-                });
-                time("  3×3 backward, no dx", &mut || {
-                    std::hint::black_box(c2.backward(rv, &out.m, d8.clone(), false));
-                });
-                let mut r2 = hh.reduce.clone();
-                time("  reduce backward", &mut || {
-                    std::hint::black_box(r2.backward(v, &out.r, d8.clone(), true));
-                });
-                time("  flip product alone", &mut || {
-                    std::hint::black_box(
-                        c2.flip
-                            .as_ref()
-                            .unwrap()
-                            .run(Src::Grid { x: &d8, c: 8, h: g, w: g, s: 1, ho: g, wo: g, k3: true }, g * g),
-                    );
-                });
-                time("  3×3 weight parts alone", &mut || {
-                    let parts: Vec<Vec<f32>> = (0..crate::host::ops::blocks(g * g))
-                        .into_par_iter()
-                        .map(|b| {
-                            let r1 = ((b + 1) * ROWS).min(g * g);
-                            let mut part = vec![0.0f32; 72 * 8];
-                            c2.lin.weight_part(src3, b * ROWS, &d8[b * ROWS * 8..r1 * 8], &mut part);
-                            part
-                        })
-                        .collect();
-                    std::hint::black_box(parts);
-                });
-                let (_, mo) = hh.reduce.lin.forward_stats(src, g * g);
-                time("  bn stats + running update", &mut || {
-                    std::hint::black_box(hh.reduce.bn.stats(&mo));
-                });
-                time("  reduce forward (whole)", &mut || {
-                    std::hint::black_box(hh.reduce.forward(v));
-                });
-                time("  3×3 forward (whole)", &mut || {
-                    std::hint::black_box(hh.conv.forward(rv));
-                });
-                time("  expand forward (whole, res)", &mut || {
-                    std::hint::black_box(hh.expand.forward_res(mv, Some(&x), Some(0.1)));
-                });
-                time("  alloc+zero 32 ch", &mut || {
-                    std::hint::black_box(vec![0.0f32; g * g * c]);
-                });
-            });
         }
     }
 }
