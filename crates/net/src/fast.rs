@@ -384,6 +384,79 @@ fn narrow_kernel<const N: usize, const R: usize, const FMA: bool>(src: Src<'_>, 
     }
 }
 
+/// `part[i×o] += aᵀ·d` for `a` `[rows, i]` and `d` `[rows, o]`, both row-major: a weight
+/// gradient over a block of rows. For 8, 16 and 32 outputs of at most 32 inputs, the `IB × o`
+/// block of the result stays in registers while the rows stream past (a packed GEMM would
+/// pack both operands for a single use: 30–50 % slower at these sizes); wider inputs use the
+/// packed GEMM, faster there (`grad_weights_timing` below).
+pub(crate) fn grad_weights(a: &[f32], i: usize, d: &[f32], o: usize, part: &mut [f32]) {
+    match o {
+        8 if i <= 32 => at_b::<8, 8>(a, i, d, part),
+        16 if i <= 32 => at_b::<16, 4>(a, i, d, part),
+        32 if i <= 32 => at_b::<32, 2>(a, i, d, part),
+        _ => {
+            let rows = d.len() / o.max(1);
+            gemm_strided(i, rows, o, a, [1, i], d, [o, 1], part);
+        }
+    }
+}
+
+fn at_b<const O: usize, const IB: usize>(a: &[f32], i: usize, d: &[f32], part: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        #[allow(unsafe_code)]
+        // SAFETY: the CPU has AVX2 and FMA (checked just above), the features the function
+        // enables.
+        unsafe {
+            at_b_fma::<O, IB>(a, i, d, part)
+        };
+        return;
+    }
+    at_b_kernel::<O, IB, false>(a, i, d, part);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn at_b_fma<const O: usize, const IB: usize>(a: &[f32], i: usize, d: &[f32], part: &mut [f32]) {
+    at_b_kernel::<O, IB, true>(a, i, d, part);
+}
+
+#[inline(always)]
+fn at_b_kernel<const O: usize, const IB: usize, const FMA: bool>(a: &[f32], i: usize, d: &[f32], part: &mut [f32]) {
+    let rows = d.len() / O;
+    assert!(a.len() >= rows * i && part.len() >= i * O, "grad_weights: operand too short");
+    let mut i0 = 0;
+    while i0 < i {
+        let ib = IB.min(i - i0);
+        let mut acc = [[0.0f32; O]; IB];
+        if ib == IB {
+            for (arow, drow) in a.chunks_exact(i).zip(d.chunks_exact(O)).take(rows) {
+                let dv: &[f32; O] = drow.try_into().unwrap_or(&[0.0; O]);
+                let av: &[f32; IB] = arow[i0..i0 + IB].try_into().unwrap_or(&[0.0; IB]);
+                for k in 0..IB {
+                    for j in 0..O {
+                        acc[k][j] = madd::<FMA>(av[k], dv[j], acc[k][j]);
+                    }
+                }
+            }
+        } else {
+            for (arow, drow) in a.chunks_exact(i).zip(d.chunks_exact(O)).take(rows) {
+                for k in 0..ib {
+                    for j in 0..O {
+                        acc[k][j] = madd::<FMA>(arow[i0 + k], drow[j], acc[k][j]);
+                    }
+                }
+            }
+        }
+        for (k, row) in acc.iter().take(ib).enumerate() {
+            for (p, v) in part[(i0 + k) * O..(i0 + k + 1) * O].iter_mut().zip(row) {
+                *p += v;
+            }
+        }
+        i0 += ib;
+    }
+}
+
 /// Most kernel points per KPConv (the paper uses 15; `NetConfig::validate` enforces it).
 pub const MAX_KERNEL_POINTS: usize = 64;
 
@@ -1102,5 +1175,35 @@ mod tests {
         let a = one.install(|| fast.predict_clouds(&clouds).unwrap());
         let b = two.install(|| fast.predict_clouds(&clouds).unwrap());
         assert_eq!(a, b);
+    }
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+
+    /// `cargo test --release -p foresee-net --lib grad_weights_timing -- --ignored --nocapture`
+    #[test]
+    #[ignore]
+    fn grad_weights_timing() {
+        for (i, o) in [(72usize, 8usize), (32, 8), (8, 32), (144, 16), (64, 32)] {
+            let rows = 512;
+            let a: Vec<f32> = (0..rows * i).map(|k| ((k * 7919) % 1013) as f32 / 1013.0).collect();
+            let d: Vec<f32> = (0..rows * o).map(|k| ((k * 104_729) % 997) as f32 / 997.0).collect();
+            let mut p1 = vec![0.0f32; i * o];
+            let mut p2 = vec![0.0f32; i * o];
+            let t = std::time::Instant::now();
+            for _ in 0..200 {
+                grad_weights(&a, i, &d, o, &mut p1);
+            }
+            let t1 = t.elapsed().as_secs_f64() / 200.0 * 1e6;
+            let t = std::time::Instant::now();
+            for _ in 0..200 {
+                gemm_strided(i, rows, o, &a, [1, i], &d, [o, 1], &mut p2);
+            }
+            let t2 = t.elapsed().as_secs_f64() / 200.0 * 1e6;
+            let diff = p1.iter().zip(&p2).map(|(x, y)| (x - y).abs() / (1.0 + y.abs())).fold(0.0f32, f32::max);
+            eprintln!("{i}×{o}: register kernel {t1:.1} µs, packed gemm {t2:.1} µs (max rel diff {diff:.1e})");
+        }
     }
 }

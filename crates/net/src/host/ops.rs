@@ -7,7 +7,7 @@ use burn::nn::{BatchNorm, Linear};
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use crate::fast::{Dense, ROWS, Src, gemm_strided};
+use crate::fast::{Dense, ROWS, Src};
 
 /// A trainable tensor copied from the model: its id, its shape, its values and its gradient.
 #[derive(Clone, Debug)]
@@ -108,7 +108,7 @@ impl Lin {
     pub(crate) fn weight_part(&self, src: Src<'_>, r0: usize, dy: &[f32], part: &mut [f32]) {
         let rows = dy.len() / self.o;
         let a = src.gather(r0, rows, self.i);
-        gemm_strided(self.i, rows, self.o, &a, [1, self.i], dy, [self.o, 1], part);
+        crate::fast::grad_weights(&a, self.i, dy, self.o, part);
     }
 
     /// `dy·Wᵀ` for one block of rows, into `out` `[rows, i]`.
@@ -145,9 +145,7 @@ impl Lin {
                 let rows = r1 - r0;
                 let a = src.gather(r0, rows, i);
                 let mut part = vec![0.0f32; i * o];
-                // part[i×o] += aᵀ[i×rows] · dy[rows×o]: a is rows×i row-major, so its transpose
-                // has row stride 1 and column stride i
-                gemm_strided(i, rows, o, &a, [1, i], &dy[r0 * o..r1 * o], [o, 1], &mut part);
+                crate::fast::grad_weights(&a, i, &dy[r0 * o..r1 * o], o, &mut part);
                 part
             })
             .collect();

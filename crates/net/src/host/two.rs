@@ -480,3 +480,87 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use std::time::Instant;
+
+    /// `cargo test --release -p foresee-net --lib block_timing -- --ignored --nocapture`
+    #[test]
+    #[ignore]
+    fn block_timing() {
+        let device = burn::prelude::Device::flex().autodiff();
+        let block = Resnet2d::new(32, 32, 1, 0.1, 0.1, &device);
+        let (g, c) = (95, 32);
+        let x: Vec<f32> = (0..g * g * c).map(|i| ((i * 7919) % 1013) as f32 / 1013.0 - 0.5).collect();
+        let v = View { x: &x, b: 1, h: g, w: g, c };
+        let mut h = Res::of(&block);
+        let time = |name: &str, f: &mut dyn FnMut()| {
+            f();
+            let mut v: Vec<f64> = (0..25)
+                .map(|_| {
+                    let t = Instant::now();
+                    f();
+                    t.elapsed().as_secs_f64() * 1e3
+                })
+                .collect();
+            v.sort_by(f64::total_cmp);
+            eprintln!("{name:<34} {:7.3} ms", v[12]);
+        };
+        let hh = h.clone();
+        time("block forward", &mut || {
+            std::hint::black_box(hh.forward(v));
+        });
+        let out = h.forward(v);
+        time("block backward", &mut || {
+            std::hint::black_box(h.backward(v, &out, x.clone()));
+        });
+        let mv = v.with(&out.m.n.y, g, g, 8);
+        let rv = v.with(&out.r.n.y, g, g, 8);
+        let d8: Vec<f32> = out.m.n.y.clone();
+        let mut e = hh.expand.clone();
+        time("  expand backward", &mut || {
+            std::hint::black_box(e.backward_res(mv, &out.e, &out.y, x.clone(), Some(0.1), true, true));
+        });
+        let mut c3 = hh.conv.clone();
+        time("  3×3 backward", &mut || {
+            std::hint::black_box(c3.backward(rv, &out.m, d8.clone(), true));
+        });
+        let mut r = hh.reduce.clone();
+        time("  reduce backward", &mut || {
+            std::hint::black_box(r.backward(v, &out.r, d8.clone(), true));
+        });
+        let (src3, _, _) = c3.src(rv);
+        time("    3×3 LinBn backward (no dx)", &mut || {
+            std::hint::black_box(c3.lb.backward(src3, &out.m.n, &out.m.n.y, d8.clone(), Some(0.1), false, false));
+        });
+        time("    3×3 flip product", &mut || {
+            std::hint::black_box(
+                c3.flip
+                    .as_ref()
+                    .unwrap()
+                    .run(Src::Grid { x: &d8, c: 8, h: g, w: g, s: 1, ho: g, wo: g, k3: true }, g * g),
+            );
+        });
+        let (src1, _, _) = e.src(mv);
+        time("    expand LinBn backward (dx)", &mut || {
+            std::hint::black_box(e.lb.backward(src1, &out.e.n, &out.y, x.clone(), Some(0.1), true, true));
+        });
+        time("    expand LinBn backward (no dx)", &mut || {
+            std::hint::black_box(e.lb.backward(src1, &out.e.n, &out.y, x.clone(), Some(0.1), false, false));
+        });
+        time("    clone 32 ch", &mut || {
+            std::hint::black_box(x.clone());
+        });
+        time("  reduce forward", &mut || {
+            std::hint::black_box(hh.reduce.forward(v));
+        });
+        time("  3×3 forward", &mut || {
+            std::hint::black_box(hh.conv.forward(rv));
+        });
+        time("  expand forward (residual)", &mut || {
+            std::hint::black_box(hh.expand.forward_res(mv, Some(&x), Some(0.1)));
+        });
+    }
+}

@@ -1,0 +1,96 @@
+//! The two training engines over 200 optimiser steps from the same weights, batches and seed:
+//! their loss curves stay within the noise of one another.
+//!
+//! (Per-tensor gradient agreement is tested in `foresee_net::host`'s unit tests; this is the
+//! whole loop: burn's SGD with momentum, weight decay and clipping applying each engine's
+//! gradients, and the batch-norm statistics carried from step to step.)
+
+use burn::prelude::*;
+use foresee_net::grid2d::Grid2d;
+use foresee_net::host::StepInput;
+use foresee_net::synthetic::Scene;
+use foresee_net::train::{Engine, train_step};
+use foresee_net::train_config::TrainConfig;
+use foresee_net::{InputPyramid, NetConfig};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+struct Owned {
+    pyramid: InputPyramid,
+    labels: Vec<u8>,
+    sogm: Vec<f32>,
+}
+
+/// Eight different one-frame batches of the `tiny` network.
+fn batches(cfg: &TrainConfig) -> Vec<Owned> {
+    let net = &cfg.net;
+    let grid = Grid2d::from_config(&net.grid);
+    let now = cfg.data.merged_frames - 1;
+    let times = cfg.data.times(net).len();
+    (0..8)
+        .map(|i| {
+            let scene = Scene::random(100 + i, 1.0);
+            let cloud = scene.cloud(2500, i, net);
+            let sogm: Vec<f32> =
+                (0..times).flat_map(|t| scene.target(&grid, (t as f32 - now as f32) * net.propagation.dt_s)).collect();
+            let labels = cloud.labels.clone();
+            Owned { pyramid: InputPyramid::build(&[cloud], net).expect("pyramid"), labels, sogm }
+        })
+        .collect()
+}
+
+/// The losses of `steps` optimiser steps; `seed` seeds each step's random negatives.
+fn losses(engine: Engine, cfg: &TrainConfig, data: &[Owned], steps: usize, seed: u64) -> Vec<f32> {
+    let host = Device::flex();
+    let mut model = cfg.net.init(&host.clone().autodiff()).expect("model");
+    let mut optim = cfg.optim.init();
+    let (times, now) = (cfg.data.times(&cfg.net).len(), cfg.data.merged_frames - 1);
+    (0..steps)
+        .map(|k| {
+            let b = &data[k % data.len()];
+            let input = StepInput { pyramid: &b.pyramid, labels_3d: &b.labels, sogm: &b.sogm, times, now };
+            let mut rng = ChaCha8Rng::seed_from_u64(seed * 1_000_003 + k as u64);
+            let lr = cfg.optim.lr_at(0, k as u64);
+            let (m, v) =
+                train_step(engine, model.clone(), &mut optim, &input, &cfg.loss, lr, &mut rng, &host).expect("step");
+            model = m;
+            v.total
+        })
+        .collect()
+}
+
+fn mean(v: &[f32]) -> f32 {
+    v.iter().sum::<f32>() / v.len() as f32
+}
+
+/// The mean over windows of 25 steps of the relative difference of two loss curves.
+fn distance(a: &[f32], b: &[f32]) -> f32 {
+    let windows: Vec<f32> = (0..a.len() / 25)
+        .map(|w| (mean(&a[w * 25..][..25]) - mean(&b[w * 25..][..25])).abs() / mean(&b[w * 25..][..25]))
+        .collect();
+    mean(&windows)
+}
+
+/// "Within noise": the host engine's curve is no farther from burn's than burn's own curve
+/// with other random negatives (another seed of the propagation loss's sampling) is: the
+/// trajectories part after a few dozen steps in either case, the problem being
+/// ill-conditioned in float32 (see the host engine's gradient tests).
+#[test]
+fn first_200_steps_agree() {
+    let cfg = TrainConfig { net: NetConfig::tiny(), ..TrainConfig::default() };
+    let data = batches(&cfg);
+    let burn = losses(Engine::Burn, &cfg, &data, 200, 0);
+    let host = losses(Engine::Host, &cfg, &data, 200, 0);
+    let other = losses(Engine::Burn, &cfg, &data, 200, 1);
+    // the same weights and batch: the same first loss
+    assert!((burn[0] - host[0]).abs() <= 1e-4 * burn[0], "{} vs {}", burn[0], host[0]);
+    // all three train (the last steps well below the first)
+    for l in [&burn, &host, &other] {
+        assert!(mean(&l[150..]) < 0.5 * mean(&l[..10]), "{:?}", &l[..10]);
+    }
+    let (d_host, d_seed) = (distance(&host, &burn), distance(&other, &burn));
+    eprintln!(
+        "mean relative distance to burn's curve over windows of 25 steps: host {d_host:.3}, burn with other negatives {d_seed:.3}"
+    );
+    assert!(d_host <= 1.5 * d_seed + 0.02, "host {d_host:.3} against the seed spread {d_seed:.3}");
+}
