@@ -17,7 +17,7 @@ use std::time::Instant;
 use foresee_net::batcher::{BatchLimits, Producer};
 use foresee_net::data::RootIndex;
 use foresee_net::grid2d::Grid2d;
-use foresee_net::host::StepInput;
+use foresee_net::host::{HostTrainer, StepInput};
 use foresee_net::sampler::Sampler;
 use foresee_net::synthetic::Scene;
 use foresee_net::train::{Engine, train_step};
@@ -71,12 +71,21 @@ fn real(cfg: &TrainConfig, root: &str, sessions: &[String], n: usize) -> Vec<Own
     out
 }
 
-/// Runs every batch once with `engine` from the same initial weights: per-step seconds and
-/// the losses.
-fn run(engine: Engine, cfg: &TrainConfig, batches: &[Owned]) -> (Vec<f64>, Vec<f32>) {
+/// How a step is run.
+#[derive(Clone, Copy, PartialEq)]
+enum Path {
+    /// [`train_step`] with this engine: burn's model and optimiser between steps.
+    Step(Engine),
+    /// The host engine's resident state ([`HostTrainer`]), as `foresee train` runs it.
+    Resident,
+}
+
+/// Runs every batch once from the same initial weights: per-step seconds and the losses.
+fn run(path: Path, cfg: &TrainConfig, batches: &[Owned]) -> (Vec<f64>, Vec<f32>) {
     let host = burn::prelude::Device::flex();
     let mut model = cfg.net.init(&host.clone().autodiff()).expect("model");
     let mut optim = cfg.optim.init();
+    let mut trainer = (path == Path::Resident).then(|| HostTrainer::new(&model, &optim, None, &cfg.optim, &host));
     let (times, now) = (cfg.data.times(&cfg.net).len(), cfg.data.merged_frames - 1);
     let mut secs = Vec::new();
     let mut losses = Vec::new();
@@ -84,9 +93,17 @@ fn run(engine: Engine, cfg: &TrainConfig, batches: &[Owned]) -> (Vec<f64>, Vec<f
         let input = StepInput { pyramid: &b.pyramid, labels_3d: &b.labels, sogm: &b.sogm, times, now };
         let mut rng = ChaCha8Rng::seed_from_u64(k as u64);
         let t = Instant::now();
-        let (m, v) = train_step(engine, model, &mut optim, &input, &cfg.loss, 0.01, &mut rng, &host).expect("step");
+        let v = match (&mut trainer, path) {
+            (Some(tr), _) => tr.step(&input, &cfg.loss, 0.01, &mut rng, k as u64 + 1).expect("step"),
+            (None, Path::Step(engine)) => {
+                let (m, v) =
+                    train_step(engine, model, &mut optim, &input, &cfg.loss, 0.01, &mut rng, &host).expect("step");
+                model = m;
+                v
+            }
+            (None, Path::Resident) => unreachable!("a resident path has its trainer"),
+        };
         secs.push(t.elapsed().as_secs_f64());
-        model = m;
         losses.push(v.total);
     }
     (secs, losses)
@@ -119,27 +136,35 @@ fn main() {
     );
     let mut rows = Vec::new();
     // `TRAIN_BENCH_HOST_ONLY=1`: the host engine alone (for a profiler)
-    let engines: &[Engine] = if std::env::var_os("TRAIN_BENCH_HOST_ONLY").is_some() {
-        &[Engine::Host]
+    let paths: &[(Path, &str)] = if std::env::var_os("TRAIN_BENCH_HOST_ONLY").is_some() {
+        &[(Path::Resident, "host")]
     } else {
-        &[Engine::Burn, Engine::Host]
+        &[
+            (Path::Step(Engine::Burn), "burn"),
+            (Path::Step(Engine::Host), "host, burn's optimiser"),
+            (Path::Resident, "host"),
+        ]
     };
-    for &engine in engines {
-        let (secs, losses) = run(engine, &cfg, &batches);
+    for &(path, engine) in paths {
+        let (secs, losses) = run(path, &cfg, &batches);
         // the first step includes one-off allocations: left out of the rates
         let rest = &secs[1.min(secs.len() - 1)..];
         let total: f64 = rest.iter().sum();
         let pts: usize = batches[1.min(batches.len() - 1)..].iter().map(|b| b.pyramid.num_points()).sum();
         let (sps, pps) = (rest.len() as f64 / total, pts as f64 / total);
         println!(
-            "{engine:>5}: median step {:7.1} ms | {sps:6.2} steps/s | {pps:8.0} points/s | losses {:?}",
+            "{engine:>22}: median step {:7.1} ms | {sps:6.2} steps/s | {pps:8.0} points/s | losses {:?}",
             1e3 * median(rest),
             losses.iter().take(4).map(|l| (l * 1e4).round() / 1e4).collect::<Vec<_>>()
         );
         rows.push(sps);
     }
-    if let [burn, host] = rows[..] {
-        println!("host / burn: ×{:.2} steps per second", host / burn);
+    if let [burn, step, resident] = rows[..] {
+        println!(
+            "host / burn: ×{:.2} steps per second (host under burn's optimiser: ×{:.2})",
+            resident / burn,
+            step / burn
+        );
     }
     profile(&cfg, &batches);
 }

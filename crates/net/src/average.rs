@@ -29,6 +29,11 @@ impl WeightAverage {
         Self { decay, model: averaged }
     }
 
+    /// The decay (the most weight the past keeps at an update).
+    pub fn decay(&self) -> f64 {
+        self.decay
+    }
+
     /// The decay applied at the `n`-th update (1-based).
     pub fn decay_at(&self, n: u64) -> f64 {
         self.decay.min((1.0 + n as f64) / (10.0 + n as f64))

@@ -482,6 +482,18 @@ impl Lanes {
         Self { kernel, k, inv_extent: 1.0 / extent_m }
     }
 
+    /// Lists in `out` the kernel points of positive influence in `h` (branch-free), giving
+    /// their count.
+    #[inline(always)]
+    pub(crate) fn reached(&self, h: &[f32; MAX_KERNEL_POINTS], out: &mut [u8; MAX_KERNEL_POINTS]) -> usize {
+        let mut n = 0;
+        for (k, &hv) in h[..self.k].iter().enumerate() {
+            out[n] = k as u8;
+            n += usize::from(hv > 0.0);
+        }
+        n
+    }
+
     /// The linear influences `h[k] = max(0, 1 − ‖rel − x̃_k‖/σ)` of every kernel point on a
     /// neighbour at `rel` from its query, 8 lanes at a time (entries from `k` on are 0).
     #[inline(always)]
@@ -567,40 +579,103 @@ fn kp_accumulate_avx2(lanes: &Lanes, cin: usize, nb: &Neighbours<'_>, acc: &mut 
 }
 
 /// `acc[k·cin + c] = Σ_j h_k(p_j − q) · f_j[c]`, with the linear influences of all kernel
-/// points computed 8 lanes at a time, and accumulated without branches (which kernel points
-/// reach a neighbour is unpredictable; a zero influence adds zero).
+/// points computed 8 lanes at a time; each neighbour then adds its features to the 1 to 3
+/// kernel points of 15 that it reaches, listed without branches (which ones is unpredictable),
+/// with the loop over the features unrolled for the usual widths. The sums are those of
+/// adding every kernel point (a zero influence adds zero), in the same order.
 #[inline(always)]
 fn kp_accumulate(lanes: &Lanes, cin: usize, nb: &Neighbours<'_>, acc: &mut [f32]) {
     acc.fill(0.0);
     let q = nb.q;
     let mut h = [0.0f32; MAX_KERNEL_POINTS];
+    let mut reached = [0u8; MAX_KERNEL_POINTS];
     for &j in nb.rows {
         let Some(p) = nb.support.get(j as usize) else { continue };
         lanes.influences([p[0] - q[0], p[1] - q[1], p[2] - q[2]], &mut h);
+        let n = lanes.reached(&h, &mut reached);
         let f = &nb.x[j as usize * cin..(j as usize + 1) * cin];
-        if cin >= SKIP_ZERO_INFLUENCES_FROM {
-            // wide features: a kernel point out of reach costs a (mispredicted) branch
-            // instead of cin multiply-adds of zero; the sums are the same bits either way
-            for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..lanes.k]) {
-                if hv > 0.0 {
+        match cin {
+            3 => add_reached::<3>(acc, f, &h, &reached[..n]),
+            8 => add_reached::<8>(acc, f, &h, &reached[..n]),
+            16 => add_reached::<16>(acc, f, &h, &reached[..n]),
+            32 => add_reached::<32>(acc, f, &h, &reached[..n]),
+            64 => add_reached::<64>(acc, f, &h, &reached[..n]),
+            _ => {
+                for &k in &reached[..n] {
+                    let hv = h[usize::from(k)];
+                    let a = &mut acc[usize::from(k) * cin..(usize::from(k) + 1) * cin];
                     for (a, v) in a.iter_mut().zip(f) {
                         *a += hv * v;
                     }
-                }
-            }
-        } else {
-            for (a, &hv) in acc.chunks_exact_mut(cin).zip(&h[..lanes.k]) {
-                for (a, v) in a.iter_mut().zip(f) {
-                    *a += hv * v;
                 }
             }
         }
     }
 }
 
-/// Input widths from which [`kp_accumulate`] skips the kernel points a neighbour does not
-/// reach (a neighbour reaches 1 to 3 of 15).
-const SKIP_ZERO_INFLUENCES_FROM: usize = 16;
+/// `acc[k·C ..] += h_k · f` for each reached kernel point `k`.
+#[inline(always)]
+fn add_reached<const C: usize>(acc: &mut [f32], f: &[f32], h: &[f32], reached: &[u8]) {
+    let f: &[f32; C] = f.try_into().unwrap_or(&[0.0; C]);
+    for &k in reached {
+        let k = usize::from(k);
+        let hv = h[k];
+        let a: &mut [f32; C] = (&mut acc[k * C..(k + 1) * C]).try_into().unwrap_or_else(|_| unreachable!("C values"));
+        for c in 0..C {
+            a[c] += hv * f[c];
+        }
+    }
+}
+
+/// The adjoint of [`aggregate`] for one support point `p`: `d += Σ_e Σ_k h_k(p − q_e) ·
+/// dacc[q_e, k]` over the entries `e` (query · slots + slot) that read it.
+pub(crate) fn scatter_row(lanes: &Lanes, cin: usize, p: [f32; 3], entries: &[u32], g: ScatterGeo<'_>, d: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[allow(unsafe_code)]
+        // SAFETY: the CPU has AVX2 (checked just above), the only feature enabled.
+        unsafe {
+            scatter_avx2(lanes, cin, p, entries, g, d)
+        };
+        return;
+    }
+    scatter_body(lanes, cin, p, entries, g, d);
+}
+
+/// The queries, slots per query and `acc` gradient rows of a [`scatter_row`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ScatterGeo<'a> {
+    pub(crate) queries: &'a [[f32; 3]],
+    pub(crate) slots: usize,
+    pub(crate) dacc: &'a [f32],
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scatter_avx2(lanes: &Lanes, cin: usize, p: [f32; 3], entries: &[u32], g: ScatterGeo<'_>, d: &mut [f32]) {
+    scatter_body(lanes, cin, p, entries, g, d);
+}
+
+#[inline(always)]
+fn scatter_body(lanes: &Lanes, cin: usize, p: [f32; 3], entries: &[u32], g: ScatterGeo<'_>, d: &mut [f32]) {
+    let k = lanes.k;
+    let mut h = [0.0f32; MAX_KERNEL_POINTS];
+    let mut reached = [0u8; MAX_KERNEL_POINTS];
+    for &e in entries {
+        let m = e as usize / g.slots;
+        let q = g.queries[m];
+        lanes.influences([p[0] - q[0], p[1] - q[1], p[2] - q[2]], &mut h);
+        let n = lanes.reached(&h, &mut reached);
+        let rows = &g.dacc[m * k * cin..(m + 1) * k * cin];
+        for &kk in &reached[..n] {
+            let hv = h[usize::from(kk)];
+            let src = &rows[usize::from(kk) * cin..(usize::from(kk) + 1) * cin];
+            for (o, v) in d.iter_mut().zip(src) {
+                *o += hv * v;
+            }
+        }
+    }
+}
 
 /// Max over each query's neighbour rows, a shadow row counting as 0.
 fn max_pool(x: &[f32], c: usize, n: usize, rows: &[u32], slots: usize, queries: usize) -> Vec<f32> {

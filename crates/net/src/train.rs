@@ -167,7 +167,11 @@ pub fn train_step(
         Engine::Host => {
             let mut host = crate::host::HostNet::new(&model);
             let values = host.step(input, loss, rng)?;
-            (values, values.total.is_finite().then(|| host.gradients(grads_device)))
+            if !values.total.is_finite() {
+                return Ok((model, values));
+            }
+            let grads = host.gradients(grads_device);
+            return Ok((optim.step(lr, host.write(model, false), grads), values));
         }
         Engine::Burn => {
             let device = model.device();
@@ -314,10 +318,22 @@ pub fn train(
     let producer = Producer::spawn(Arc::new(roots), sampler, cfg.data.clone(), cfg.net.clone(), limits, cfg.prefetch);
     let n_all = cfg.data.times(&cfg.net).len();
     let n_past = cfg.data.merged_frames - 1;
+    // the host engine keeps the whole run's state between steps, written into burn's objects
+    // before each validation and checkpoint
+    let mut trainer = (engine == Engine::Host)
+        .then(|| crate::host::HostTrainer::new(&model, &optim, average.as_ref(), &cfg.optim, &host));
+    let sync = |trainer: &mut Option<crate::host::HostTrainer>,
+                model: SogmNet,
+                optim: &mut burn::optim::ModuleOptimizer,
+                average: &mut Option<WeightAverage>| match trainer {
+        Some(t) => t.write(model, optim, average.as_mut(), &host),
+        None => model,
+    };
     while state.epoch < cfg.epochs {
         while state.step_in_epoch < cfg.steps_per_epoch {
             let lr = cfg.optim.lr_at(state.epoch, state.global_step);
             if opts.stop.load(Ordering::SeqCst) {
+                model = sync(&mut trainer, model, &mut optim, &mut average);
                 save(out, &model, average.as_ref(), &optim, &state, &mut log)?;
                 on_event(TrainEvent::Checkpoint(out.clone()));
                 return Ok(TrainOutcome::Interrupted(state.global_step));
@@ -333,8 +349,20 @@ pub fn train(
                 now: n_past,
             };
             let mut rng = ChaCha8Rng::seed_from_u64(mix(cfg.seed, state.global_step));
-            let (stepped, parts) = train_step(engine, model, &mut optim, &input, &cfg.loss, lr, &mut rng, &host)?;
-            model = stepped;
+            let parts = match &mut trainer {
+                Some(t) => t.step(&input, &cfg.loss, lr, &mut rng, state.global_step + 1)?,
+                None => {
+                    let (stepped, parts) =
+                        train_step(engine, model, &mut optim, &input, &cfg.loss, lr, &mut rng, &host)?;
+                    model = stepped;
+                    if let Some(a) = &mut average
+                        && parts.total.is_finite()
+                    {
+                        a.update(&model, state.global_step + 1);
+                    }
+                    parts
+                }
+            };
             let loss = parts.total;
             if !loss.is_finite() {
                 return Err(DataError::NonFiniteLoss {
@@ -343,9 +371,6 @@ pub fn train(
                     step: state.global_step,
                     frames: batch.frames.join(", "),
                 });
-            }
-            if let Some(a) = &mut average {
-                a.update(&model, state.global_step + 1);
             }
             let row = LogRow {
                 epoch: state.epoch,
@@ -365,6 +390,7 @@ pub fn train(
             state.step_in_epoch += 1;
             state.sampler = batch.next_state;
         }
+        model = sync(&mut trainer, model, &mut optim, &mut average);
         // `valid` also merges the batch-norm statistics' pending update (see `save`)
         let trained = model.valid();
         if !val.is_empty() {

@@ -94,3 +94,72 @@ fn first_200_steps_agree() {
     );
     assert!(d_host <= 1.5 * d_seed + 0.02, "host {d_host:.3} against the seed spread {d_seed:.3}");
 }
+
+/// The host engine's resident training state (weights, velocities, running statistics and
+/// weight average on the host) steps exactly as the host engine under burn's optimiser and
+/// average, and survives a round trip through burn's objects (a checkpoint's contents).
+#[test]
+fn resident_trainer_equals_burn_optimiser_and_round_trips() {
+    use foresee_net::average::WeightAverage;
+    use foresee_net::host::HostTrainer;
+    let mut cfg = TrainConfig { net: NetConfig::tiny(), ..TrainConfig::default() };
+    cfg.optim.ema_decay = Some(0.9);
+    let data = batches(&cfg);
+    let host = Device::flex();
+    let (times, now) = (cfg.data.times(&cfg.net).len(), cfg.data.merged_frames - 1);
+    let input = |k: usize| {
+        let b = &data[k % data.len()];
+        StepInput { pyramid: &b.pyramid, labels_3d: &b.labels, sogm: &b.sogm, times, now }
+    };
+    let rng = |k: usize| ChaCha8Rng::seed_from_u64(k as u64);
+    // burn's optimiser and average applying the host engine's gradients
+    let mut model = cfg.net.init(&host.clone().autodiff()).expect("model");
+    let mut optim = cfg.optim.init();
+    let mut average = WeightAverage::new(0.9, &model);
+    let mut reference = Vec::new();
+    for k in 0..12 {
+        let (m, v) =
+            train_step(Engine::Host, model, &mut optim, &input(k), &cfg.loss, 0.01, &mut rng(k), &host).expect("step");
+        model = m;
+        average.update(&model, k as u64 + 1);
+        reference.push(v.total);
+    }
+    // the resident trainer, written into burn's objects after 6 steps and taken up again
+    let mut model2 = cfg.net.init(&host.clone().autodiff()).expect("model");
+    let mut optim2 = cfg.optim.init();
+    let mut average2 = Some(WeightAverage::new(0.9, &model2));
+    let mut trainer = HostTrainer::new(&model2, &optim2, average2.as_ref(), &cfg.optim, &host);
+    let mut resident = Vec::new();
+    for k in 0..12 {
+        if k == 6 {
+            model2 = trainer.write(model2, &mut optim2, average2.as_mut(), &host);
+            trainer = HostTrainer::new(&model2, &optim2, average2.as_ref(), &cfg.optim, &host);
+        }
+        let v = trainer.step(&input(k), &cfg.loss, 0.01, &mut rng(k), k as u64 + 1).expect("step");
+        resident.push(v.total);
+    }
+    for (k, (a, b)) in reference.iter().zip(&resident).enumerate() {
+        assert!((a - b).abs() <= 1e-4 * a.abs(), "step {k}: burn's optimiser {a}, resident {b}");
+    }
+    // the written weights, statistics and average are burn's after the same steps
+    model2 = trainer.write(model2, &mut optim2, average2.as_mut(), &host);
+    let values = |m: &foresee_net::SogmNet| {
+        struct All(Vec<f32>);
+        impl burn::module::ModuleVisitor for All {
+            fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
+                self.0.extend(p.val().into_data().iter::<f32>());
+            }
+        }
+        let mut all = All(Vec::new());
+        burn::module::Module::visit(&m.valid(), &mut all);
+        all.0
+    };
+    let close = |a: &[f32], b: &[f32], what: &str| {
+        assert_eq!(a.len(), b.len());
+        let worst = a.iter().zip(b).map(|(x, y)| (x - y).abs() / (1.0 + y.abs())).fold(0.0f32, f32::max);
+        assert!(worst <= 1e-3, "{what}: {worst}");
+    };
+    close(&values(&model2), &values(&model), "weights and statistics");
+    let avg2 = average2.expect("average");
+    close(&values(avg2.model()), &values(average.model()), "average");
+}

@@ -26,6 +26,7 @@
 mod loss;
 mod ops;
 mod three;
+mod trainer;
 mod two;
 
 #[cfg(test)]
@@ -46,6 +47,7 @@ use crate::pyramid::InputPyramid;
 pub use loss::LossValues;
 use ops::{Lin, P};
 use three::{Backbone3, Transposes};
+pub use trainer::HostTrainer;
 use two::{Res, ResOut, Step, Unet2, View, project, project_back};
 
 /// The inputs of one training step.
@@ -203,29 +205,71 @@ impl HostNet {
         Ok(values)
     }
 
-    fn params(&self) -> Vec<&P> {
+    /// Every float tensor (trained ones and running statistics), in the model's order.
+    pub(crate) fn params(&mut self) -> Vec<&mut P> {
         let mut out = Vec::new();
         self.backbone.params(&mut out);
         self.unet.params(&mut out);
         self.init_head.params(&mut out);
         self.merge_head.params(&mut out);
-        for (s, h) in self.steps.iter().zip(&self.heads) {
-            s.resnets.iter().for_each(|r: &Res| r.params(&mut out));
+        for (s, h) in self.steps.iter_mut().zip(&mut self.heads) {
+            s.resnets.iter_mut().for_each(|r: &mut Res| r.params(&mut out));
             h.params(&mut out);
         }
         out
     }
 
     /// The gradient of every trainable parameter, by id (for tests and tools).
-    pub fn gradient_values(&self) -> Vec<(ParamId, Vec<usize>, &[f32])> {
-        self.params().into_iter().map(|p| (p.id, p.dims.clone(), &p.g[..])).collect()
+    pub fn gradient_values(&mut self) -> Vec<(ParamId, Vec<usize>, &[f32])> {
+        self.params().into_iter().filter(|p| p.trainable).map(|p| (p.id, p.dims.clone(), &p.g[..])).collect()
+    }
+
+    /// `model` with this copy's batch-norm running statistics (and, with `weights`, its
+    /// weights) written into it, by parameter id.
+    pub fn write(&mut self, model: SogmNet, weights: bool) -> SogmNet {
+        let values: std::collections::HashMap<ParamId, &mut P> =
+            self.params().into_iter().filter(|p| weights || !p.trainable).map(|p| (p.id, p)).collect();
+        struct Write<'a>(std::collections::HashMap<ParamId, &'a mut P>);
+        impl burn::module::ModuleMapper for Write<'_> {
+            fn map_float<const D: usize>(
+                &mut self,
+                param: burn::module::Param<Tensor<D>>,
+            ) -> burn::module::Param<Tensor<D>> {
+                let Some(p) = self.0.get(&param.id) else { return param };
+                let (v, dims) = (p.w.clone(), p.dims.clone());
+                param.map(|t| {
+                    let device = t.device();
+                    let grad = t.is_require_grad();
+                    let t: Tensor<D> = Tensor::from_data(TensorData::new(v, dims), &device);
+                    if grad { t.require_grad() } else { t }
+                })
+            }
+        }
+        burn::module::Module::map(model, &mut Write(values))
+    }
+
+    /// Rebuilds every product from the weights (after an update of [`HostNet::params`]).
+    pub(crate) fn refresh(&mut self) {
+        self.backbone.refresh();
+        self.unet.refresh();
+        self.init_head.refresh();
+        self.merge_head.refresh();
+        self.steps.iter_mut().flat_map(|s| s.resnets.iter_mut()).for_each(Res::refresh);
+        self.heads.iter_mut().for_each(Lin::refresh);
+    }
+
+    /// Sets every gradient to zero.
+    pub fn zero_gradients(&mut self) {
+        for p in self.params() {
+            p.g.iter_mut().for_each(|g| *g = 0.0);
+        }
     }
 
     /// The gradients as burn's optimizer takes them, on `device` (the model's device without
     /// autodiff).
-    pub fn gradients(&self, device: &Device) -> GradientsParams {
+    pub fn gradients(&mut self, device: &Device) -> GradientsParams {
         let mut grads = GradientsParams::new();
-        for p in self.params() {
+        for p in self.params().into_iter().filter(|p| p.trainable) {
             let g = p.g.clone();
             match p.dims[..] {
                 [n] => grads.register::<1>(p.id, Tensor::from_data(TensorData::new(g, [n]), device)),

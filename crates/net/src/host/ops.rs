@@ -9,13 +9,15 @@ use rayon::prelude::*;
 
 use crate::fast::{Dense, ROWS, Src};
 
-/// A trainable tensor copied from the model: its id, its shape, its values and its gradient.
+/// A float tensor of the model copied to the host: its id, its shape, its values, and its
+/// gradient when it is trained (a batch norm's running statistics are not).
 #[derive(Clone, Debug)]
 pub(crate) struct P {
     pub(crate) id: ParamId,
     pub(crate) dims: Vec<usize>,
     pub(crate) w: Vec<f32>,
     pub(crate) g: Vec<f32>,
+    pub(crate) trainable: bool,
 }
 
 impl P {
@@ -24,7 +26,22 @@ impl P {
         let dims = t.dims().to_vec();
         let w = host(t);
         let g = vec![0.0; w.len()];
-        Self { id: p.id, dims, w, g }
+        Self { id: p.id, dims, w, g, trainable: true }
+    }
+
+    /// A running statistic (merged with any pending update first).
+    fn running(state: &RunningState<Tensor<1>>) -> Self {
+        struct Id(Option<ParamId>);
+        impl burn::module::ModuleVisitor for Id {
+            fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+                self.0 = Some(p.id);
+            }
+        }
+        let mut id = Id(None);
+        burn::module::Module::visit(state, &mut id);
+        let w = host(state.value_sync());
+        let id = id.0.unwrap_or_else(|| unreachable!("a running state visits its tensor"));
+        Self { id, dims: vec![w.len()], w, g: Vec::new(), trainable: false }
     }
 }
 
@@ -80,6 +97,15 @@ impl Lin {
 
     pub(crate) fn of(l: &Linear) -> Self {
         Self::new(P::of(&l.weight), l.bias.as_ref().map(P::of))
+    }
+
+    /// Rebuilds the products from the weights after an update.
+    pub(crate) fn refresh(&mut self) {
+        self.fwd.w.copy_from_slice(&self.w.w);
+        if let Some(b) = &self.b {
+            self.fwd.b.copy_from_slice(&b.w);
+        }
+        self.bwd = Dense::transposed(&self.w.w, self.i, self.o);
     }
 
     /// `src·W (+ b)` on `n` rows (gathered from a grid when `src` is one).
@@ -163,9 +189,9 @@ impl Lin {
     }
 
     /// The trainable tensors.
-    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
-        out.push(&self.w);
-        out.extend(self.b.as_ref());
+    pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
+        out.push(&mut self.w);
+        out.extend(self.b.as_mut());
     }
 }
 
@@ -190,8 +216,9 @@ pub(crate) fn column_sums(x: &[f32], c: usize) -> Vec<f64> {
 pub(crate) struct Bn {
     pub(crate) gamma: P,
     pub(crate) beta: P,
-    mean: RunningState<Tensor<1>>,
-    var: RunningState<Tensor<1>>,
+    /// The running mean and variance, updated at each backward pass (every batch norm of the
+    /// network takes part in the loss).
+    running: [P; 2],
     momentum: f64,
     eps: f64,
     unbiased: bool,
@@ -270,6 +297,8 @@ pub(crate) struct BnStats {
     pub(crate) inv: Vec<f32>,
     pub(crate) a: Vec<f32>,
     pub(crate) b: Vec<f32>,
+    /// The batch mean and (biased) variance and its row count, for the running statistics.
+    batch: (Vec<f64>, Vec<f64>, usize),
 }
 
 impl Bn {
@@ -277,33 +306,39 @@ impl Bn {
         Self {
             gamma: P::of(&bn.gamma),
             beta: P::of(&bn.beta),
-            mean: bn.running_mean.clone(),
-            var: bn.running_var.clone(),
+            running: [P::running(&bn.running_mean), P::running(&bn.running_var)],
             momentum: bn.momentum,
             eps: bn.epsilon,
             unbiased,
         }
     }
 
-    /// The batch statistics from the moments of `z` (and the running statistics' update):
-    /// the per-column affine map `a·z + b` of the normalization.
+    /// The batch statistics from the moments of `z`: the per-column affine map `a·z + b` of
+    /// the normalization.
     pub(crate) fn stats(&self, m: &Moments) -> BnStats {
         let c = self.gamma.w.len();
         let n = m.n;
         let var: Vec<f64> = m.m2.iter().map(|s| s / n.max(1) as f64).collect();
-        self.update_running(&m.mean, &var, n);
         let inv: Vec<f64> = var.iter().map(|v| 1.0 / (v + self.eps).sqrt()).collect();
         let a: Vec<f32> = (0..c).map(|j| (f64::from(self.gamma.w[j]) * inv[j]) as f32).collect();
         let b: Vec<f32> = (0..c)
             .map(|j| (f64::from(self.beta.w[j]) - m.mean[j] * f64::from(self.gamma.w[j]) * inv[j]) as f32)
             .collect();
-        BnStats { mean: m.mean.iter().map(|&v| v as f32).collect(), inv: inv.iter().map(|&v| v as f32).collect(), a, b }
+        BnStats {
+            mean: m.mean.iter().map(|&v| v as f32).collect(),
+            inv: inv.iter().map(|&v| v as f32).collect(),
+            a,
+            b,
+            batch: (m.mean.clone(), var, n),
+        }
     }
 
-    /// From `[Σ du, Σ du·x̂]` over `n` rows: accumulates dβ and dγ, and gives the per-column
-    /// coefficients of `dz = k·(du − md − x̂·mx)` as `(k, md, mx)`.
+    /// From `[Σ du, Σ du·x̂]` over `n` rows: accumulates dβ and dγ, updates the running
+    /// statistics with the batch's, and gives the per-column coefficients of
+    /// `dz = k·(du − md − x̂·mx)` as `(k, md, mx)`.
     pub(crate) fn back_coefficients(&mut self, sums: &[f64], n: usize, st: &BnStats) -> [Vec<f32>; 3] {
         let c = self.gamma.w.len();
+        self.update_running(st);
         for j in 0..c {
             self.beta.g[j] += sums[j] as f32;
             self.gamma.g[j] += sums[c + j] as f32;
@@ -314,24 +349,24 @@ impl Bn {
         [k, md, mx]
     }
 
-    /// `(1 − m)·running + m·batch` (the variance times n/(n − 1) under the unbiased rule).
-    fn update_running(&self, mean: &[f64], var: &[f64], n: usize) {
+    /// `(1 − m)·running + m·batch` (the variance times n/(n − 1) under the unbiased rule), as
+    /// burn's training forward does.
+    fn update_running(&mut self, st: &BnStats) {
         let m = self.momentum;
-        let factor = if self.unbiased && n > 1 { n as f64 / (n as f64 - 1.0) } else { 1.0 };
-        for (state, batch, f) in [(&self.mean, mean, 1.0), (&self.var, var, factor)] {
-            let old = state.value_sync();
-            let device = old.device();
-            let old = host(old);
-            let new: Vec<f32> =
-                old.iter().zip(batch).map(|(&o, &b)| ((1.0 - m) * f64::from(o) + m * b * f) as f32).collect();
-            let len = new.len();
-            state.update(Tensor::from_data(TensorData::new(new, [len]), &device));
+        let (mean, var, n) = &st.batch;
+        let factor = if self.unbiased && *n > 1 { *n as f64 / (*n as f64 - 1.0) } else { 1.0 };
+        let [rm, rv] = &mut self.running;
+        for (state, batch, f) in [(rm, mean, 1.0), (rv, var, factor)] {
+            for (o, &b) in state.w.iter_mut().zip(batch) {
+                *o = ((1.0 - m) * f64::from(*o) + m * b * f) as f32;
+            }
         }
     }
 
-    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
-        out.push(&self.gamma);
-        out.push(&self.beta);
+    /// γ, β, the running mean and variance: the batch norm's tensors in the model's order.
+    pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
+        let [rm, rv] = &mut self.running;
+        out.extend([&mut self.gamma, &mut self.beta, rm, rv]);
     }
 }
 
@@ -370,6 +405,10 @@ pub(crate) struct Back {
 impl LinBn {
     pub(crate) fn width(&self) -> usize {
         self.lin.o
+    }
+
+    pub(crate) fn refresh(&mut self) {
+        self.lin.refresh();
     }
 
     /// `y = act(BN(src·W (+ bias)) + residual)` on `n` rows, `act` the LeakyReLU of `slope`.
@@ -487,9 +526,9 @@ impl LinBn {
         Back { dz: dy, dx: dx.then_some(dxv), du }
     }
 
-    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
+    pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
         self.lin.params(out);
-        if let Some(bn) = &self.bn {
+        if let Some(bn) = &mut self.bn {
             bn.params(out);
         }
     }

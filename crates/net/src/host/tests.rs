@@ -140,18 +140,19 @@ fn burn_step(m: &SogmNet, data: &Batch, config: &NetConfig) -> Step {
     Step { losses, grads }
 }
 
-fn host_step(m: &SogmNet, data: &Batch) -> Step {
-    let mut host = HostNet::new(m);
+/// The host engine's step from `m`, and `m` with the step's running statistics.
+fn host_step(m: SogmNet, data: &Batch) -> (Step, SogmNet) {
+    let mut host = HostNet::new(&m);
     let input =
         StepInput { pyramid: &data.pyr, labels_3d: &data.labels, sogm: &data.sogm, times: data.times, now: data.now };
     let v = host.step(&input, &LossConfig::default(), &mut ChaCha8Rng::seed_from_u64(9)).unwrap();
     let order: std::collections::HashMap<ParamId, usize> =
-        ranks(m).iter().enumerate().map(|(i, (id, _))| (*id, i)).collect();
+        ranks(&m).iter().enumerate().map(|(i, (id, _))| (*id, i)).collect();
     let mut grads = vec![None; order.len()];
     for (id, _, g) in host.gradient_values() {
         grads[order[&id]] = Some(g.to_vec());
     }
-    Step { losses: [v.total, v.ce_3d, v.init, v.prop], grads }
+    (Step { losses: [v.total, v.ce_3d, v.init, v.prop], grads }, host.write(m, false))
 }
 
 /// The largest relative difference `‖a − b‖ / ‖b‖` over the tensors, and where.
@@ -180,8 +181,7 @@ fn compare(config: &NetConfig, b: usize, points: usize, half_m: f32) -> f64 {
     let reference = model(config);
     let want = burn_step(&reference, &data, config);
     // an identical copy built apart: its own ids, its own running statistics
-    let twin = model(config);
-    let got = host_step(&twin, &data);
+    let (got, twin) = host_step(model(config), &data);
     for (name, (a, w)) in ["total", "ce_3d", "init", "prop"].iter().zip(got.losses.iter().zip(want.losses)) {
         assert!((a - w).abs() <= 1e-4 * (1.0 + w.abs()), "{name}: host {a} vs burn {w}");
     }
@@ -277,7 +277,7 @@ fn same_gradients_on_one_and_two_threads() {
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let s = host_step(&m, &data);
+            let (s, _) = host_step(m.clone(), &data);
             (s.losses, s.grads)
         })
     };
@@ -303,7 +303,7 @@ fn burn_grads<M: Module>(m: &M, grads: &GradientsParams) -> Vec<Option<Vec<f32>>
 }
 
 /// The host's gradients placed at their tensors' positions in `m`'s visiting order.
-fn placed<M: Module>(m: &M, ps: &[&super::ops::P]) -> Vec<Option<Vec<f32>>> {
+fn placed<M: Module>(m: &M, ps: &[&mut super::ops::P]) -> Vec<Option<Vec<f32>>> {
     struct Ids(Vec<ParamId>);
     impl ModuleVisitor for Ids {
         fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
@@ -312,7 +312,7 @@ fn placed<M: Module>(m: &M, ps: &[&super::ops::P]) -> Vec<Option<Vec<f32>>> {
     }
     let mut ids = Ids(Vec::new());
     m.visit(&mut ids);
-    ids.0.iter().map(|id| ps.iter().find(|p| p.id == *id).map(|p| p.g.clone())).collect()
+    ids.0.iter().map(|id| ps.iter().find(|p| p.id == *id && p.trainable).map(|p| p.g.clone())).collect()
 }
 
 /// Sets every float to a deterministic pseudo-random value: matrices U(±√(3/rows)) (unit

@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use crate::backbone::{Backbone, ConvBlock, UnaryBlock};
-use crate::fast::{Lanes, MAX_KERNEL_POINTS, Neighbours, ROWS, Src, aggregate, lrelu};
+use crate::fast::{Lanes, Neighbours, ROWS, ScatterGeo, Src, aggregate, lrelu, scatter_row};
 use crate::pyramid::InputPyramid;
 
 use super::ops::{Bn, Lin, LinBn, Normed, P, Transpose};
@@ -25,6 +25,10 @@ impl Unary {
         Self { lb, slope: u.slope.map(|s| s as f32) }
     }
 
+    fn refresh(&mut self) {
+        self.lb.refresh();
+    }
+
     pub(crate) fn forward(&self, x: &[f32]) -> Normed {
         self.lb.forward(Src::Rows { x, c: self.lb.lin.i }, x.len() / self.lb.lin.i, None, self.slope)
     }
@@ -35,7 +39,7 @@ impl Unary {
         self.lb.backward(src, out, &out.y, dy, self.slope, need_dx, false).dx
     }
 
-    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
+    pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
         self.lb.params(out);
     }
 }
@@ -77,27 +81,13 @@ impl Kp {
     /// The adjoint of [`Kp::aggregate`]: the gradient of the support features from that of
     /// `acc`, each support row summing over the queries that read it (the transpose).
     fn scatter(&self, dacc: &[f32], geo: Geo<'_>) -> Vec<f32> {
-        let (k, cin) = (self.lanes.k, self.cin);
+        let cin = self.cin;
         let mut dx = vec![0.0f32; geo.s.len() * cin];
-        let lanes = &self.lanes;
+        let g = ScatterGeo { queries: geo.q, slots: geo.slots, dacc };
         dx.par_chunks_mut(ROWS * cin).enumerate().for_each(|(blk, d)| {
-            let mut h = [0.0f32; MAX_KERNEL_POINTS];
             for (r, drow) in d.chunks_exact_mut(cin).enumerate() {
                 let j = blk * ROWS + r;
-                let p = geo.s[j];
-                for &e in geo.t.of(j) {
-                    let q = geo.q[e as usize / geo.slots];
-                    lanes.influences([p[0] - q[0], p[1] - q[1], p[2] - q[2]], &mut h);
-                    let base = (e as usize / geo.slots) * k * cin;
-                    for (kk, &hv) in h[..k].iter().enumerate() {
-                        if hv > 0.0 {
-                            let g = &dacc[base + kk * cin..base + (kk + 1) * cin];
-                            for (o, v) in drow.iter_mut().zip(g) {
-                                *o += hv * v;
-                            }
-                        }
-                    }
-                }
+                scatter_row(&self.lanes, cin, geo.s[j], geo.t.of(j), g, drow);
             }
         });
         dx
@@ -151,6 +141,16 @@ impl Block {
             simple: b.simple,
             strided: b.strided,
             slope: b.slope as f32,
+        }
+    }
+
+    fn refresh(&mut self) {
+        for u in self.unary1.iter_mut().chain(self.shortcut.iter_mut()) {
+            u.refresh();
+        }
+        self.conv.refresh();
+        if let Some(u) = &mut self.unary2 {
+            u.refresh();
         }
     }
 
@@ -242,15 +242,15 @@ impl Block {
         dx
     }
 
-    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
-        if let Some(u) = &self.unary1 {
+    pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
+        if let Some(u) = &mut self.unary1 {
             u.params(out);
         }
         self.conv.params(out);
-        if let Some(u) = &self.unary2 {
+        if let Some(u) = &mut self.unary2 {
             u.params(out);
         }
-        if let Some(u) = &self.shortcut {
+        if let Some(u) = &mut self.shortcut {
             u.params(out);
         }
     }
@@ -364,6 +364,12 @@ impl Backbone3 {
         }
     }
 
+    /// Rebuilds every product from the weights after an update.
+    pub(crate) fn refresh(&mut self) {
+        self.encoder.iter_mut().for_each(Block::refresh);
+        self.decoder.iter_mut().chain([&mut self.head_mlp, &mut self.head_softmax]).for_each(Unary::refresh);
+    }
+
     fn geo<'a>(pyr: &'a InputPyramid, t: &'a Transposes, l: usize, strided: bool) -> Geo<'a> {
         if strided {
             let below = &pyr.levels[l - 1];
@@ -474,9 +480,9 @@ impl Backbone3 {
         let _ = self.encoder[0].backward(&pyr.features, Self::geo(pyr, t, 0, false), first, dx, false);
     }
 
-    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
-        self.encoder.iter().for_each(|b| b.params(out));
-        self.decoder.iter().for_each(|u| u.params(out));
+    pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
+        self.encoder.iter_mut().for_each(|b| b.params(out));
+        self.decoder.iter_mut().for_each(|u| u.params(out));
         self.head_mlp.params(out);
         self.head_softmax.params(out);
     }

@@ -55,20 +55,17 @@ impl ConvBnH {
     pub(crate) fn of(cb: &ConvBn, slope: Option<f64>) -> Self {
         let lin = super::ops::Lin::of(&cb.conv.linear);
         let (kernel, stride) = (cb.conv.kernel, cb.conv.stride);
-        let flip = (kernel == 3 && stride == 1).then(|| {
-            let (ci, co) = (lin.i / 9, lin.o);
-            let mut w = vec![0.0f32; 9 * co * ci];
-            for tap in 0..9 {
-                for oc in 0..co {
-                    for ic in 0..ci {
-                        w[(tap * co + oc) * ci + ic] = lin.w.w[((8 - tap) * ci + ic) * co + oc];
-                    }
-                }
-            }
-            crate::fast::Dense::product(w, 9 * co, ci)
-        });
+        let flip = (kernel == 3 && stride == 1).then(|| flipped(&lin));
         let lb = LinBn { lin, bn: Some(Bn::of(&cb.bn, ROW_RULE)) };
         Self { lb, kernel, stride, slope: slope.map(|s| s as f32), flip }
+    }
+
+    /// Rebuilds the products from the weights after an update.
+    pub(crate) fn refresh(&mut self) {
+        self.lb.refresh();
+        if let Some(f) = &mut self.flip {
+            *f = flipped(&self.lb.lin);
+        }
     }
 
     fn out_width(&self) -> usize {
@@ -131,9 +128,24 @@ impl ConvBnH {
         (Some(dx), b.du)
     }
 
-    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
+    pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
         self.lb.params(out);
     }
+}
+
+/// The kernel of a stride-1 3×3 convolution's input gradient: tap t of the gradient's
+/// convolution is tap 8 − t of the convolution, transposed.
+fn flipped(lin: &super::ops::Lin) -> crate::fast::Dense {
+    let (ci, co) = (lin.i / 9, lin.o);
+    let mut w = vec![0.0f32; 9 * co * ci];
+    for tap in 0..9 {
+        for oc in 0..co {
+            for ic in 0..ci {
+                w[(tap * co + oc) * ci + ic] = lin.w.w[((8 - tap) * ci + ic) * co + oc];
+            }
+        }
+    }
+    crate::fast::Dense::product(w, 9 * co, ci)
 }
 
 /// The adjoint of the im2col gather: each input cell sums the columns of the output cells whose
@@ -202,6 +214,15 @@ impl Res {
         }
     }
 
+    pub(crate) fn refresh(&mut self) {
+        for c in [Some(&mut self.reduce), Some(&mut self.conv), Some(&mut self.expand), self.shortcut.as_mut()]
+            .into_iter()
+            .flatten()
+        {
+            c.refresh();
+        }
+    }
+
     pub(crate) fn forward(&self, v: View<'_>) -> ResOut {
         let r = self.reduce.forward(v);
         let m = self.conv.forward(v.with(&r.n.y, r.h, r.w, self.reduce.out_width()));
@@ -236,9 +257,10 @@ impl Res {
         dx
     }
 
-    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
-        for c in
-            [Some(&self.reduce), Some(&self.conv), Some(&self.expand), self.shortcut.as_ref()].into_iter().flatten()
+    pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
+        for c in [Some(&mut self.reduce), Some(&mut self.conv), Some(&mut self.expand), self.shortcut.as_mut()]
+            .into_iter()
+            .flatten()
         {
             c.params(out);
         }
@@ -309,6 +331,11 @@ impl Unet2 {
             levels: u.levels.iter().map(|l| l.iter().map(Res::of).collect()).collect(),
             decoder: u.decoder.iter().map(|c| ConvBnH::of(c, Some(u.slope))).collect(),
         }
+    }
+
+    pub(crate) fn refresh(&mut self) {
+        self.levels.iter_mut().flatten().for_each(Res::refresh);
+        self.decoder.iter_mut().for_each(ConvBnH::refresh);
     }
 
     pub(crate) fn forward(&self, grid: View<'_>) -> UnetOut {
@@ -384,9 +411,9 @@ impl Unet2 {
         dx
     }
 
-    pub(crate) fn params<'a>(&'a self, out: &mut Vec<&'a P>) {
-        self.levels.iter().flatten().for_each(|r| r.params(out));
-        self.decoder.iter().for_each(|c| c.params(out));
+    pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
+        self.levels.iter_mut().flatten().for_each(|r| r.params(out));
+        self.decoder.iter_mut().for_each(|c| c.params(out));
     }
 }
 
