@@ -34,9 +34,24 @@ pub struct DemoArgs {
     /// Smaller numbers (a few minutes on 2 cores; used by the CI smoke test).
     #[arg(long)]
     pub quick: bool,
+    /// The network of the DeepSOGM navigation stage, a training folder (default: the shipped
+    /// `models/cpu` of the repository, evaluated beside the demo's own).
+    #[arg(long, conflicts_with = "train_own")]
+    pub weights: Option<PathBuf>,
+    /// Navigate with the network the demo trains instead of the shipped one.
+    #[arg(long)]
+    pub train_own: bool,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// The shipped network: `models/cpu` under the working directory, else in the repository the
+/// binary was built from.
+pub(crate) fn shipped_weights() -> Option<PathBuf> {
+    let here = PathBuf::from("models").join("cpu");
+    let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/cpu");
+    [here, built].into_iter().find(|p| p.join(format!("{}.bpk", foresee_net::train::files::MODEL)).exists())
 }
 
 struct Plan {
@@ -481,16 +496,52 @@ pub(super) fn train_run(
 
 /// The SOGM evaluation of the trained network against the baselines on the validation
 /// session, a prediction GIF in the paper's style, and the training curves, in `dir`.
-fn sogm_stage(dataset: &Dataset, val: &str, checkpoint: &Path, dir: &Path, plan: &Plan, quiet: bool) -> Result<()> {
+/// Which network a [`sogm_stage`] evaluates: the demo's own (file stem `summary`, shown
+/// first) or the shipped one (`shipped`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Evaluated {
+    Own,
+    Shipped,
+}
+
+impl Evaluated {
+    fn stem(self) -> &'static str {
+        match self {
+            Evaluated::Own => "summary",
+            Evaluated::Shipped => "shipped",
+        }
+    }
+
+    fn who(self) -> &'static str {
+        match self {
+            Evaluated::Own => "the network the demo trained",
+            Evaluated::Shipped => "the shipped network (`models/cpu`, trained on 19 sessions)",
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sogm_stage(
+    dataset: &Dataset,
+    val: &str,
+    checkpoint: &Path,
+    dir: &Path,
+    which: Evaluated,
+    plan: &Plan,
+    quiet: bool,
+) -> Result<()> {
     use foresee_net::data::SessionData;
     use foresee_net::eval::{eval_frames, evaluate};
     use foresee_net::predict::{PredictOptions, data_config_of, predict_session};
-    let summary = dir.join("summary.md");
-    let gif = dir.join("prediction.gif");
+    let stem = which.stem();
+    let summary = dir.join(format!("{stem}.md"));
+    let gif =
+        dir.join(if which == Evaluated::Own { "prediction.gif".into() } else { format!("prediction_{stem}.gif") });
     let model = super::net::load_model(checkpoint, None)?;
     let data = data_config_of(checkpoint)?;
     // The outputs record the weights they come from: a retrained network redoes them.
-    let stamp_path = dir.join("checkpoint_digest.txt");
+    let stamp_path =
+        dir.join(if which == Evaluated::Own { "checkpoint_digest.txt".into() } else { format!("{stem}_digest.txt") });
     let digest = crate::deep::weights_digest(checkpoint)?;
     if std::fs::read_to_string(&stamp_path).ok().as_deref() != Some(digest.as_str()) {
         for stale in [&summary, &gif] {
@@ -509,14 +560,16 @@ fn sogm_stage(dataset: &Dataset, val: &str, checkpoint: &Path, dir: &Path, plan:
         let report = evaluate(Some(&model), &sessions, &frames, &data, &model.config, &mut || bar.inc(1))?;
         bar.finish_and_clear();
         let md = format!(
-            "Average precision (%) of the dynamic channel on the held-out session {val} ({} frames): the network \
+            "Average precision (%) of the dynamic channel on the held-out session {val} ({} frames): {} \
              (SOGM-net), the t = 0 occupancy held constant (Static), the people's current velocities extrapolated \
              (LinSOGM, people seen now) and their true future (GtSOGM, people seen then: the ceiling). \
              \"orig.\" is the original code's AP (precision and recall swapped), to compare with the paper's numbers.\n\n{}",
             report.frames,
+            which.who(),
             report.markdown()
         );
-        write_json(&dir.join("sogm_eval.json"), &serde_json::to_value(&report)?)?;
+        let json = if which == Evaluated::Own { "sogm_eval.json".into() } else { format!("{stem}_eval.json") };
+        write_json(&dir.join(json), &serde_json::to_value(&report)?)?;
         foresee_io::atomic::write_bytes_atomic(&summary, md.as_bytes())?;
     }
     print!("{}", std::fs::read_to_string(&summary).unwrap_or_default());
@@ -539,17 +592,29 @@ fn sogm_stage(dataset: &Dataset, val: &str, checkpoint: &Path, dir: &Path, plan:
     }
     foresee_io::atomic::write_bytes_atomic(&stamp_path, digest.as_bytes())?;
     let curves = checkpoint.join(foresee_net::train::files::CURVES);
+    let curves_name =
+        if which == Evaluated::Own { "training_curves.png".into() } else { format!("training_curves_{stem}.png") };
     if curves.exists() {
-        std::fs::copy(&curves, dir.join("training_curves.png"))?;
+        std::fs::copy(&curves, dir.join(&curves_name))?;
     }
-    write_json(
-        &dir.join("captions.json"),
-        &serde_json::json!({
-            "prediction.gif": format!("Predicted SOGMs on {val} in the paper's style: the dynamic channel of every \
-                future step, red (now) to yellow (4 s), over the lidar points; the label's dynamic cells in green."),
-            "training_curves.png": "Training curves: losses per step (log scale) and validation AP per epoch.",
-        }),
-    )?;
+    let captions_path = dir.join("captions.json");
+    let mut captions: serde_json::Map<String, serde_json::Value> =
+        std::fs::read_to_string(&captions_path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
+    let gif_name = gif.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    captions.insert(
+        gif_name,
+        format!(
+            "Predicted SOGMs of {} on {val} in the paper's style: the dynamic channel of every future step, red \
+             (now) to yellow (4 s), over the lidar points; the label's dynamic cells in green.",
+            which.who()
+        )
+        .into(),
+    );
+    captions.insert(
+        curves_name,
+        format!("Training curves of {}: losses per step (log scale) and validation AP per epoch.", which.who()).into(),
+    );
+    write_json(&captions_path, &serde_json::Value::Object(captions))?;
     Ok(())
 }
 
@@ -704,12 +769,23 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let checkpoint = train_stage(&root, &crowd_names, &a.out.join("train"), &plan, a.quiet)?;
     timer.stage(7, "SOGM evaluation on the held-out crowd session, against the baselines");
     let val = crowd_names.last().cloned().unwrap_or_default();
-    sogm_stage(&dataset, &val, &checkpoint, &a.out.join("sogm"), &plan, a.quiet)?;
+    let sogm_dir = a.out.join("sogm");
+    sogm_stage(&dataset, &val, &checkpoint, &sogm_dir, Evaluated::Own, &plan, a.quiet)?;
+    // the network of the navigation stage: the shipped one unless told otherwise
+    let shipped = if a.train_own { None } else { a.weights.clone().or_else(shipped_weights) };
+    if let Some(w) = &shipped {
+        println!("  and {} ({}):", Evaluated::Shipped.who(), w.display());
+        sogm_stage(&dataset, &val, w, &sogm_dir, Evaluated::Shipped, &plan, a.quiet)?;
+    } else if !a.train_own {
+        println!("  no shipped network found (models/cpu): navigating with the demo's own");
+    }
     timer.stage(8, "navigation comparison in the Atrium (NoPreds, DeepSOGM, GtSOGM)");
     if a.quick {
         println!("  skipped with --quick (run `foresee nav experiment` or the demo without --quick)");
     } else {
-        nav_comparison(&a.out.join("nav"), Some(&checkpoint), a.quiet)?;
+        let nav_net = shipped.unwrap_or(checkpoint);
+        println!("  DeepSOGM with {}", nav_net.display());
+        nav_comparison(&a.out.join("nav"), Some(&nav_net), a.quiet)?;
     }
     timer.finish();
     let wall_s = start.elapsed().as_secs_f64();

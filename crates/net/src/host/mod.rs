@@ -172,21 +172,17 @@ impl HostNet {
         drop(logits);
         mark("losses");
 
-        // backward through the chain, last step first
+        // backward through the chain, last step first; each step's head joins its last
+        // block's backward pass
         let mut next: Option<Vec<f32>> = None;
         for k in (0..self.steps.len()).rev() {
             let outs = &chain[k];
-            let x_out = outs.last().map_or(un.y(), |o| &o.y[..]);
-            let head = &mut self.heads[k];
-            head.back_weight(Src::Rows { x: x_out, c: c0 }, &dl.future[k], cells);
-            let mut d = head.back_input(&dl.future[k]);
-            if let Some(n) = next.take() {
-                d.iter_mut().zip(&n).for_each(|(a, b)| *a += b);
-            }
+            let mut d = next.take().unwrap_or_else(|| vec![0.0f32; cells * c0]);
+            let mut head = Some((&mut self.heads[k], &dl.future[k][..]));
             for (i, res) in self.steps[k].resnets.iter_mut().enumerate().rev() {
                 let prev = if i > 0 { Some(&outs[i - 1]) } else { k.checked_sub(1).and_then(|p| chain[p].last()) };
                 let x = prev.map_or(un.y(), |o| &o.y[..]);
-                d = res.backward(View { x, b, h: g, w: g, c: c0 }, &outs[i], d);
+                d = res.backward_with_head(View { x, b, h: g, w: g, c: c0 }, &outs[i], d, head.take());
             }
             next = Some(d);
         }

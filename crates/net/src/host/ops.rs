@@ -143,7 +143,7 @@ impl Lin {
     }
 
     /// Adds per-block weight (and bias) gradient parts, in block order.
-    pub(crate) fn add_parts(&mut self, parts: Vec<(Vec<f32>, Vec<f64>)>) {
+    pub(crate) fn add_parts(&mut self, parts: Vec<GradPart>) {
         for (w, b) in parts {
             for (g, v) in self.w.g.iter_mut().zip(w) {
                 *g += v;
@@ -392,6 +392,43 @@ pub(crate) struct Normed {
     st: Option<BnStats>,
 }
 
+/// Where [`LinBn::backward_with`] puts the input gradient `dz·Wᵀ`.
+#[derive(Debug)]
+pub(crate) enum Dx<'a> {
+    /// Not wanted.
+    No,
+    /// Into a new buffer ([`Back::dx`]).
+    New,
+    /// Added to these rows (a residual's gradient, say).
+    Add(&'a mut [f32]),
+}
+
+/// The options of [`LinBn::backward_with`].
+#[derive(Debug)]
+pub(crate) struct BackOpts<'a> {
+    /// The LeakyReLU after the layer.
+    pub(crate) slope: Option<f32>,
+    /// The input gradient.
+    pub(crate) dx: Dx<'a>,
+    /// Keep the gradient at the activation's input (the residual's) in [`Back::du`].
+    pub(crate) keep_du: bool,
+    /// A head that reads the output, with its output's gradient: its input gradient joins
+    /// `dy` before the activation, and its weight gradient is taken on the way.
+    pub(crate) head: Option<(&'a mut Lin, &'a [f32])>,
+}
+
+/// One block of rows' weight gradient and bias gradient.
+type GradPart = (Vec<f32>, Vec<f64>);
+
+/// Per-column sums of one block of rows (f64).
+fn column_sums_block(d: &[f32], c: usize) -> Vec<f64> {
+    let mut s = vec![0.0f64; c];
+    for row in d.chunks_exact(c) {
+        s.iter_mut().zip(row).for_each(|(a, &v)| *a += f64::from(v));
+    }
+    s
+}
+
 /// What [`LinBn::backward`] gives: the gradient of the pre-normalization rows (`dz`), the
 /// input gradient when asked (`dz·Wᵀ`), and the gradient at the activation's input (the
 /// residual's) when asked.
@@ -454,76 +491,124 @@ impl LinBn {
         src: Src<'_>,
         out: &Normed,
         y: &[f32],
-        mut dy: Vec<f32>,
+        dy: Vec<f32>,
         slope: Option<f32>,
         dx: bool,
         keep_du: bool,
     ) -> Back {
+        let opts = BackOpts { slope, dx: if dx { Dx::New } else { Dx::No }, keep_du, head: None };
+        self.backward_with(src, out, y, dy, opts)
+    }
+
+    /// [`LinBn::backward`] with every option (see [`BackOpts`]).
+    pub(crate) fn backward_with(
+        &mut self,
+        src: Src<'_>,
+        out: &Normed,
+        y: &[f32],
+        mut dy: Vec<f32>,
+        opts: BackOpts<'_>,
+    ) -> Back {
         let (o, i) = (self.lin.o, self.lin.i);
         let n = dy.len() / o;
-        // pass 1: through the activation, with the batch-norm sums [Σ du, Σ du·x̂]
-        let parts: Vec<Vec<f64>> = dy
+        let BackOpts { slope, dx, keep_du, head } = opts;
+        // pass 1: a head's input gradient added, the activation's derivative, the batch-norm
+        // sums [Σ du, Σ du·x̂] (and the head's weight gradient on the way)
+        let head_ref = head.as_ref().map(|(h, df)| (&**h, *df));
+        let parts: Vec<(Vec<f64>, GradPart)> = dy
             .par_chunks_mut(ROWS * o)
             .enumerate()
             .map(|(blk, d)| {
                 let at = blk * ROWS * o;
+                let rows = d.len() / o;
+                let mut head_part = (Vec::new(), Vec::new());
+                if let Some((h, df)) = head_ref {
+                    let dfb = &df[blk * ROWS * h.o..(blk * ROWS + rows) * h.o];
+                    let mut tmp = vec![0.0f32; d.len()];
+                    h.input_part(dfb, &mut tmp);
+                    d.iter_mut().zip(&tmp).for_each(|(a, b)| *a += b);
+                    let mut w = vec![0.0f32; h.i * h.o];
+                    h.weight_part(Src::Rows { x: y, c: o }, blk * ROWS, dfb, &mut w);
+                    head_part = (w, column_sums_block(dfb, h.o));
+                }
                 if let Some(sl) = slope {
                     for (dv, &yv) in d.iter_mut().zip(&y[at..]) {
                         *dv *= if yv < 0.0 { sl } else { 1.0 };
                     }
                 }
-                match &out.st {
+                let sums = match &out.st {
                     Some(st) => back_sums(d, &out.z[at..at + d.len()], st),
                     None => Vec::new(),
-                }
+                };
+                (sums, head_part)
             })
             .collect();
-        let du = keep_du.then(|| dy.clone());
+        let (sums, head_parts): (Vec<Vec<f64>>, Vec<GradPart>) = parts.into_iter().unzip();
+        if let Some((h, _)) = head {
+            h.add_parts(head_parts);
+        }
         let coeffs = match (&mut self.bn, &out.st) {
-            (Some(bn), Some(st)) => Some(bn.back_coefficients(&add_in_order(parts, 2 * o), n, st)),
+            (Some(bn), Some(st)) => Some(bn.back_coefficients(&add_in_order(sums, 2 * o), n, st)),
             _ => None,
         };
-        // pass 2, block by block: the normalization's gradient in place, the weight (and bias)
-        // gradient, the input gradient
-        let mut dxv = if dx { vec![0.0f32; n * i] } else { Vec::new() };
+        // pass 2, block by block: the normalization's gradient (in place, or into a new buffer
+        // when the activation's gradient is kept), the weight (and bias) gradient, the input
+        // gradient (into a new buffer or added to the given one)
+        let (du, mut dz) = if keep_du {
+            let dz = vec![0.0f32; dy.len()];
+            (Some(dy), dz)
+        } else {
+            (None, dy)
+        };
         let lin = &self.lin;
-        let body = |blk: usize, d: &mut [f32], dxb: Option<&mut [f32]>| {
+        let body = |blk: usize, d: &mut [f32], du: Option<&[f32]>, dxb: Option<(&mut [f32], bool)>| {
             let at = blk * ROWS * o;
-            if let (Some([k, md, mx]), Some(st)) = (&coeffs, &out.st) {
-                for (dr, zr) in d.chunks_exact_mut(o).zip(out.z[at..].chunks_exact(o)) {
-                    for j in 0..o {
-                        let xh = (zr[j] - st.mean[j]) * st.inv[j];
-                        dr[j] = k[j] * (dr[j] - md[j] - xh * mx[j]);
+            let src_d: &[f32] = du.map_or(&[], |u| &u[at..at + d.len()]);
+            match (&coeffs, &out.st) {
+                (Some([k, md, mx]), Some(st)) => {
+                    for (r, (dr, zr)) in d.chunks_exact_mut(o).zip(out.z[at..].chunks_exact(o)).enumerate() {
+                        for j in 0..o {
+                            let g = if src_d.is_empty() { dr[j] } else { src_d[r * o + j] };
+                            let xh = (zr[j] - st.mean[j]) * st.inv[j];
+                            dr[j] = k[j] * (g - md[j] - xh * mx[j]);
+                        }
                     }
                 }
+                _ if !src_d.is_empty() => d.copy_from_slice(src_d),
+                _ => {}
             }
             let mut part = vec![0.0f32; i * o];
             lin.weight_part(src, blk * ROWS, d, &mut part);
-            let bias = if lin.b.is_some() {
-                let mut s = vec![0.0f64; o];
-                for row in d.chunks_exact(o) {
-                    s.iter_mut().zip(row).for_each(|(a, &v)| *a += f64::from(v));
+            let bias = if lin.b.is_some() { column_sums_block(d, o) } else { Vec::new() };
+            if let Some((dxb, add)) = dxb {
+                if add {
+                    let mut tmp = vec![0.0f32; dxb.len()];
+                    lin.input_part(d, &mut tmp);
+                    dxb.iter_mut().zip(&tmp).for_each(|(a, b)| *a += b);
+                } else {
+                    lin.input_part(d, dxb);
                 }
-                s
-            } else {
-                Vec::new()
-            };
-            if let Some(dxb) = dxb {
-                lin.input_part(d, dxb);
             }
             (part, bias)
         };
-        let parts: Vec<(Vec<f32>, Vec<f64>)> = if dx {
-            dy.par_chunks_mut(ROWS * o)
-                .zip(dxv.par_chunks_mut(ROWS * i))
+        let du_ref = du.as_deref();
+        let mut new_dx = matches!(dx, Dx::New).then(|| vec![0.0f32; n * i]);
+        let target: Option<(&mut [f32], bool)> = match dx {
+            Dx::No => None,
+            Dx::New => new_dx.as_deref_mut().map(|b| (b, false)),
+            Dx::Add(b) => Some((b, true)),
+        };
+        let parts: Vec<GradPart> = match target {
+            Some((buf, add)) => dz
+                .par_chunks_mut(ROWS * o)
+                .zip(buf.par_chunks_mut(ROWS * i))
                 .enumerate()
-                .map(|(blk, (d, dxb))| body(blk, d, Some(dxb)))
-                .collect()
-        } else {
-            dy.par_chunks_mut(ROWS * o).enumerate().map(|(blk, d)| body(blk, d, None)).collect()
+                .map(|(blk, (d, dxb))| body(blk, d, du_ref, Some((dxb, add))))
+                .collect(),
+            None => dz.par_chunks_mut(ROWS * o).enumerate().map(|(blk, d)| body(blk, d, du_ref, None)).collect(),
         };
         self.lin.add_parts(parts);
-        Back { dz: dy, dx: dx.then_some(dxv), du }
+        Back { dz, dx: new_dx, du }
     }
 
     pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {

@@ -8,7 +8,7 @@ use crate::fast::{ROWS, Src, bilinear_taps, concat, out_size, upsample_rows};
 use crate::pyramid::InputPyramid;
 use crate::unet::{ConvBn, PropagationBlock, Resnet2d, Unet};
 
-use super::ops::{Bn, LinBn, Normed, P};
+use super::ops::{BackOpts, Bn, Dx, LinBn, Normed, P};
 
 /// The 2D batch norms ([`crate::unet::batch_norm_rows`]) keep an unbiased running variance.
 const ROW_RULE: bool = true;
@@ -95,28 +95,30 @@ impl ConvBnH {
 
     /// The gradient of the input map from that of the output (`None` unless asked).
     pub(crate) fn backward(&mut self, v: View<'_>, out: &CbOut, dy: Vec<f32>, need_dx: bool) -> Option<Vec<f32>> {
-        self.backward_res(v, out, &out.n.y, dy, self.slope, need_dx, false).0
+        let opts = Self::opts(self.slope, if need_dx { Dx::New } else { Dx::No }, false);
+        self.backward_with(v, out, &out.n.y, dy, opts).0
     }
 
     /// [`ConvBnH::backward`] of [`ConvBnH::forward_res`], with the output `y` given (a block's
-    /// output lives in the block); with `keep_du`, also the gradient at the activation's
-    /// input (the residual's gradient).
-    #[allow(clippy::too_many_arguments)]
-    fn backward_res(
+    /// output lives in the block) and every option of [`LinBn::backward_with`]; gives the
+    /// input gradient (when asked into a new buffer) and the activation's.
+    fn backward_with(
         &mut self,
         v: View<'_>,
         out: &CbOut,
         y: &[f32],
         dy: Vec<f32>,
-        slope: Option<f32>,
-        need_dx: bool,
-        keep_du: bool,
+        mut opts: BackOpts<'_>,
     ) -> (Option<Vec<f32>>, Option<Vec<f32>>) {
         let (src, ho, wo) = self.src(v);
-        let direct = need_dx && self.kernel == 1 && self.stride == 1;
-        let b = self.lb.backward(src, &out.n, y, dy, slope, direct, keep_du);
-        if !need_dx || direct {
+        if self.kernel == 1 && self.stride == 1 {
+            let b = self.lb.backward_with(src, &out.n, y, dy, opts);
             return (b.dx, b.du);
+        }
+        let want = std::mem::replace(&mut opts.dx, Dx::No);
+        let b = self.lb.backward_with(src, &out.n, y, dy, opts);
+        if matches!(want, Dx::No) {
+            return (None, b.du);
         }
         let o = self.lb.width();
         let dx = match &self.flip {
@@ -125,7 +127,20 @@ impl ConvBnH {
             }
             None => col2im(&self.lb.lin.back_input(&b.dz), v, ho, wo, self.kernel == 3, self.stride),
         };
-        (Some(dx), b.du)
+        match want {
+            Dx::Add(buf) => {
+                buf.par_chunks_mut(ROWS * 16).zip(dx.par_chunks(ROWS * 16)).for_each(|(a, b)| {
+                    a.iter_mut().zip(b).for_each(|(a, b)| *a += b);
+                });
+                (None, b.du)
+            }
+            _ => (Some(dx), b.du),
+        }
+    }
+
+    /// Options without a head.
+    fn opts(slope: Option<f32>, dx: Dx<'_>, keep_du: bool) -> BackOpts<'_> {
+        BackOpts { slope, dx, keep_du, head: None }
     }
 
     pub(crate) fn params<'a>(&'a mut self, out: &mut Vec<&'a mut P>) {
@@ -240,20 +255,36 @@ impl Res {
 
     /// The gradient of the block's input from that of its output.
     pub(crate) fn backward(&mut self, v: View<'_>, out: &ResOut, dy: Vec<f32>) -> Vec<f32> {
+        self.backward_with_head(v, out, dy, None)
+    }
+
+    /// [`Res::backward`] where a head also reads the block's output: `head` with its output's
+    /// gradient, whose input gradient joins `dy` in the expansion's first pass (and whose
+    /// weight gradient is taken there). The input gradient accumulates into the residual's.
+    pub(crate) fn backward_with_head(
+        &mut self,
+        v: View<'_>,
+        out: &ResOut,
+        dy: Vec<f32>,
+        head: Option<(&mut super::ops::Lin, &[f32])>,
+    ) -> Vec<f32> {
         let mid = v.with(&out.m.n.y, out.m.h, out.m.w, self.conv.out_width());
         // the expansion's activation is the block's: its output is the block's output
-        let (dm, du) = self.expand.backward_res(mid, &out.e, &out.y, dy, Some(self.slope), true, true);
+        let opts = BackOpts { slope: Some(self.slope), dx: Dx::New, keep_du: true, head };
+        let (dm, du) = self.expand.backward_with(mid, &out.e, &out.y, dy, opts);
         let red = v.with(&out.r.n.y, out.r.h, out.r.w, self.reduce.out_width());
         let dr = self.conv.backward(red, &out.m, dm.unwrap_or_default(), true).unwrap_or_default();
-        let mut dx = self.reduce.backward(v, &out.r, dr, true).unwrap_or_default();
+        // the residual's gradient (through the shortcut's projection when there is one), then
+        // the main branch's added to it
         let du = du.unwrap_or_default();
-        let ds = match (&mut self.shortcut, &out.s) {
-            (Some(sc), Some(so)) => sc.backward_res(v, so, &[], du, None, true, false).0.unwrap_or_default(),
+        let mut dx = match (&mut self.shortcut, &out.s) {
+            (Some(sc), Some(so)) => {
+                sc.backward_with(v, so, &[], du, ConvBnH::opts(None, Dx::New, false)).0.unwrap_or_default()
+            }
             _ => du,
         };
-        dx.par_chunks_mut(ROWS * 16).zip(ds.par_chunks(ROWS * 16)).for_each(|(a, b)| {
-            a.iter_mut().zip(b).for_each(|(a, b)| *a += b);
-        });
+        let slope = self.reduce.slope;
+        self.reduce.backward_with(v, &out.r, &out.r.n.y, dr, ConvBnH::opts(slope, Dx::Add(&mut dx), false));
         dx
     }
 
@@ -548,7 +579,13 @@ mod timing {
         let d8: Vec<f32> = out.m.n.y.clone();
         let mut e = hh.expand.clone();
         time("  expand backward", &mut || {
-            std::hint::black_box(e.backward_res(mv, &out.e, &out.y, x.clone(), Some(0.1), true, true));
+            std::hint::black_box(e.backward_with(
+                mv,
+                &out.e,
+                &out.y,
+                x.clone(),
+                ConvBnH::opts(Some(0.1), Dx::New, true),
+            ));
         });
         let mut c3 = hh.conv.clone();
         time("  3×3 backward", &mut || {
