@@ -13,6 +13,14 @@ pub enum AnnotateError {
         /// Why.
         reason: String,
     },
+    /// A map name that is not a plain folder name.
+    #[error("map name '{name}': {reason}")]
+    MapName {
+        /// The name given.
+        name: String,
+        /// Why it is refused.
+        reason: &'static str,
+    },
     /// The dataset store (missing root or session, bad file names).
     #[error(transparent)]
     Store(#[from] foresee_io::StoreError),
@@ -90,6 +98,14 @@ pub enum AnnotateError {
         root: PathBuf,
         /// The map name asked for.
         map: String,
+        /// Maps present.
+        available: String,
+    },
+    /// Several maps and none chosen.
+    #[error("{root} has several maps ({available}): choose one with --map")]
+    SeveralMaps {
+        /// The dataset root.
+        root: PathBuf,
         /// Maps present.
         available: String,
     },

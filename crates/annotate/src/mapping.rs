@@ -160,7 +160,10 @@ pub fn build_map(
 ) -> Result<MapBuildReport, AnnotateError> {
     cfg.validate()?;
     let map_name = opts.map_name.clone().unwrap_or_else(|| opts.mapping.clone());
+    check_map_name(&map_name)?;
     let dir = dataset.map_dir(&map_name);
+    let commit = MapCommit::new(&dir);
+    commit.recover()?;
     let final_index = if opts.refine.is_empty() { 0 } else { 1 };
     let final_path = dataset.map_update_path(&map_name, final_index);
     let mut report = MapBuildReport {
@@ -180,16 +183,97 @@ pub fn build_map(
         report.skipped = true;
         return Ok(report);
     }
-    // Stale outputs of an earlier build would be picked as the latest map.
-    if dir.is_dir() {
-        for e in std::fs::read_dir(&dir).map_err(io_err(&dir))? {
-            let p = e.map_err(io_err(&dir))?.path();
-            if p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("map_update_")) {
-                std::fs::remove_file(&p).map_err(io_err(&p))?;
-            }
+    // the build goes into a staging folder that replaces the map only once complete: a failed
+    // or killed build changes nothing, and an existing map stays until the new one is there
+    commit.begin()?;
+    let built = build_into(dataset, cfg, opts, &commit.stage, report, progress);
+    match built {
+        Ok(report) => {
+            commit.finish()?;
+            Ok(report)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&commit.stage);
+            Err(e)
         }
     }
-    std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+}
+
+/// A plain folder name: not empty, no path separator, not `.` or `..`, not hidden.
+fn check_map_name(name: &str) -> Result<(), AnnotateError> {
+    let bad = |reason| Err(AnnotateError::MapName { name: name.to_string(), reason });
+    if name.is_empty() {
+        return bad("empty");
+    }
+    if name.contains(['/', '\\', '\0']) {
+        return bad("must be a plain folder name under slam_offline/ (no path separators)");
+    }
+    if name.starts_with('.') {
+        return bad("must not start with '.' (such names are the builder's staging folders)");
+    }
+    Ok(())
+}
+
+/// The replacement of `slam_offline/<map>/` by a complete build: the build is written into
+/// `.<map>.partial/`; the old map is then renamed to `.<map>.old/`, the build into place, and
+/// the old map removed. [`MapCommit::recover`] undoes or finishes a commit that was killed.
+struct MapCommit {
+    dir: PathBuf,
+    stage: PathBuf,
+    old: PathBuf,
+}
+
+impl MapCommit {
+    fn new(dir: &std::path::Path) -> MapCommit {
+        let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let hidden = |suffix: &str| dir.with_file_name(format!(".{name}.{suffix}"));
+        MapCommit { dir: dir.to_path_buf(), stage: hidden("partial"), old: hidden("old") }
+    }
+
+    /// Before a build: a staging folder left by a killed build is removed; an old map whose
+    /// replacement never arrived is put back; one whose replacement did is removed.
+    fn recover(&self) -> Result<(), AnnotateError> {
+        if self.stage.exists() {
+            std::fs::remove_dir_all(&self.stage).map_err(io_err(&self.stage))?;
+        }
+        if self.old.exists() {
+            if self.dir.exists() {
+                std::fs::remove_dir_all(&self.old).map_err(io_err(&self.old))?;
+            } else {
+                std::fs::rename(&self.old, &self.dir).map_err(io_err(&self.dir))?;
+            }
+        }
+        Ok(())
+    }
+
+    fn begin(&self) -> Result<(), AnnotateError> {
+        std::fs::create_dir_all(&self.stage).map_err(io_err(&self.stage))
+    }
+
+    fn finish(&self) -> Result<(), AnnotateError> {
+        if self.dir.exists() {
+            std::fs::rename(&self.dir, &self.old).map_err(io_err(&self.old))?;
+        }
+        std::fs::rename(&self.stage, &self.dir).map_err(io_err(&self.dir))?;
+        if self.old.exists() {
+            std::fs::remove_dir_all(&self.old).map_err(io_err(&self.old))?;
+        }
+        Ok(())
+    }
+}
+
+/// Builds the map into `dir` (the staging folder); the report names the final paths.
+fn build_into(
+    dataset: &Dataset,
+    cfg: &MapBuildConfig,
+    opts: &MapBuildOptions,
+    dir: &std::path::Path,
+    mut report: MapBuildReport,
+    progress: &(dyn Fn(ProgressEvent<'_>) + Sync),
+) -> Result<MapBuildReport, AnnotateError> {
+    let staged = |index: u32| dir.join(format!("map_update_{index:04}.ply"));
+    let final_index = if opts.refine.is_empty() { 0 } else { 1 };
+    let final_path = report.path.clone();
     let limits = read_limits(dataset)?;
 
     // 1. SLAM (or known poses) on the mapping session.
@@ -244,7 +328,7 @@ pub fn build_map(
     report.removed_dynamic = keep.iter().filter(|k| !**k).count();
     cloud.keep(&keep);
     report.stage_s.push(("ray".into(), t0.elapsed().as_secs_f64()));
-    write_map(&dataset.map_update_path(&map_name, 0), &cloud, cfg, limits.as_ref())?;
+    write_map(&staged(0), &cloud, cfg, limits.as_ref())?;
 
     // 3. Refinement sessions: localize, ray-trace, maximum free ratio over sessions.
     if !opts.refine.is_empty() {
@@ -271,7 +355,7 @@ pub fn build_map(
         report.stage_s.push(("refine".into(), t0.elapsed().as_secs_f64()));
     }
     let t0 = Instant::now();
-    let (g, p) = write_map(&final_path, &cloud, cfg, limits.as_ref())?;
+    let (g, p) = write_map(&staged(final_index), &cloud, cfg, limits.as_ref())?;
     report.ground_points = g;
     report.permanent_points = p;
     foresee_io::config::save_toml(&dir.join("map_build_config.toml"), cfg)?;

@@ -195,7 +195,13 @@ impl LoadedMap {
         let name = match name {
             Some(n) => n.to_string(),
             None if maps.len() == 1 => maps[0].clone(),
-            None => return Err(no_map("<give --map>")),
+            None if maps.is_empty() => return Err(no_map("<map name>")),
+            None => {
+                return Err(AnnotateError::SeveralMaps {
+                    root: dataset.root().to_path_buf(),
+                    available: maps.join(", "),
+                });
+            }
         };
         let path = dataset.latest_map_update(&name)?.ok_or_else(|| no_map(&name))?;
         let cloud = foresee_io::ply::read_cloud(&path)?;
@@ -236,7 +242,8 @@ pub fn available_maps(dataset: &Dataset) -> Result<Vec<String>, AnnotateError> {
                     f.ok().and_then(|f| f.file_name().to_str().map(|n| n.starts_with("map_update_"))).unwrap_or(false)
                 })
             });
-            if has && let Some(n) = p.file_name().and_then(|n| n.to_str()) {
+            // hidden folders are `map build`'s staging and replaced maps
+            if has && let Some(n) = p.file_name().and_then(|n| n.to_str()).filter(|n| !n.starts_with('.')) {
                 out.push(n.to_string());
             }
         }
@@ -245,11 +252,13 @@ pub fn available_maps(dataset: &Dataset) -> Result<Vec<String>, AnnotateError> {
     Ok(out)
 }
 
-/// The three output folders of a session and their temporary twins.
+/// The three output folders of a session, their temporary twins and the commit journal.
 struct OutDirs {
     frames: (PathBuf, PathBuf),
     collisions: (PathBuf, PathBuf),
     annotation: (PathBuf, PathBuf),
+    /// Present from before the first rename of a commit to after the last one.
+    journal: PathBuf,
 }
 
 fn partial(p: &Path) -> PathBuf {
@@ -265,6 +274,7 @@ impl OutDirs {
             frames: pair(session.annotated_frames_dir()),
             collisions: pair(session.collisions_dir()),
             annotation: pair(session.annotation_dir()),
+            journal: session.annotation_commit_path(),
         }
     }
 
@@ -289,17 +299,49 @@ impl OutDirs {
         Ok(())
     }
 
-    /// Replaces the final folders by the temporary ones, the annotation folder (with the
-    /// finished marker) last.
+    /// Replaces the final folders by the temporary ones as one step: the journal is written
+    /// first, so that a run killed between the renames is finished by [`OutDirs::recover`]
+    /// instead of leaving a mix of old and new folders.
     fn commit(&self) -> Result<(), AnnotateError> {
-        for (tmp, fin) in self.all() {
-            if fin.exists() {
-                std::fs::remove_dir_all(fin).map_err(io_err(fin))?;
-            }
-            std::fs::rename(tmp, fin).map_err(io_err(fin))?;
-        }
-        Ok(())
+        self.commit_until(usize::MAX)
     }
+
+    /// [`OutDirs::commit`] stopping (as a kill would) after `renames` folder renames.
+    fn commit_until(&self, renames: usize) -> Result<(), AnnotateError> {
+        let j = &self.journal;
+        foresee_io::atomic::write_bytes_atomic(j, b"annotation commit in progress\n").map_err(io_err(j))?;
+        for (k, (tmp, fin)) in self.all().into_iter().enumerate() {
+            if k == renames {
+                return Ok(());
+            }
+            roll_forward(tmp, fin)?;
+        }
+        std::fs::remove_file(j).map_err(io_err(j))
+    }
+
+    /// Finishes a commit that was interrupted (journal present): every temporary folder still
+    /// there replaces its final one. Without a journal, nothing is done.
+    fn recover(&self) -> Result<bool, AnnotateError> {
+        if !self.journal.exists() {
+            return Ok(false);
+        }
+        for (tmp, fin) in self.all() {
+            roll_forward(tmp, fin)?;
+        }
+        std::fs::remove_file(&self.journal).map_err(io_err(&self.journal))?;
+        Ok(true)
+    }
+}
+
+/// Moves a complete temporary folder over its final one (when the temporary one is there).
+fn roll_forward(tmp: &Path, fin: &Path) -> Result<(), AnnotateError> {
+    if !tmp.exists() {
+        return Ok(());
+    }
+    if fin.exists() {
+        std::fs::remove_dir_all(fin).map_err(io_err(fin))?;
+    }
+    std::fs::rename(tmp, fin).map_err(io_err(fin))
 }
 
 const SUMMARY: &str = "summary.json";
@@ -335,6 +377,8 @@ pub fn annotate_session(
     cfg.validate()?;
     let session = dataset.session(name)?;
     let dirs = OutDirs::new(&session);
+    // a commit killed half way is finished first: its folders were complete
+    dirs.recover()?;
     let summary_path = dirs.annotation.1.join(SUMMARY);
     if !opts.force
         && dirs.frames.1.is_dir()
@@ -545,4 +589,61 @@ pub fn write_sogm(path: &Path, points: &[crate::sogm::SogmPoint]) -> Result<(), 
         .column("classif", &c[..]);
     foresee_io::ply::write_ply(path, PlyFormat::BinaryLittleEndian, &[], &[table])?;
     Ok(())
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn dirs(root: &Path) -> OutDirs {
+        let pair = |p: PathBuf| (partial(&p), p);
+        OutDirs {
+            frames: pair(root.join("annotated_frames/s")),
+            collisions: pair(root.join("collisions/s")),
+            annotation: pair(root.join("annotation/s")),
+            journal: root.join("annotation/s.commit"),
+        }
+    }
+
+    fn fill(d: &OutDirs, fin: bool, text: &str) {
+        for (tmp, f) in d.all() {
+            let p = if fin { f } else { tmp };
+            std::fs::create_dir_all(p).unwrap();
+            std::fs::write(p.join("x"), text).unwrap();
+        }
+    }
+
+    fn contents(d: &OutDirs) -> Vec<String> {
+        d.all().iter().map(|(_, f)| std::fs::read_to_string(f.join("x")).unwrap()).collect()
+    }
+
+    #[test]
+    fn a_commit_killed_between_renames_is_finished_by_the_next_run() {
+        for renames in 0..3 {
+            let root = tempfile::tempdir().unwrap();
+            let d = dirs(root.path());
+            fill(&d, true, "old");
+            fill(&d, false, "new");
+            d.commit_until(renames).unwrap();
+            // the mixed state is visible as pending, never as a finished annotation
+            assert!(d.journal.exists(), "after {renames} renames");
+            assert!(d.recover().unwrap());
+            assert_eq!(contents(&d), ["new"; 3], "after {renames} renames");
+            assert!(!d.journal.exists());
+            assert!(d.all().iter().all(|(tmp, _)| !tmp.exists()));
+            assert!(!d.recover().unwrap(), "nothing to recover twice");
+        }
+    }
+
+    #[test]
+    fn a_whole_commit_leaves_no_journal() {
+        let root = tempfile::tempdir().unwrap();
+        let d = dirs(root.path());
+        fill(&d, true, "old");
+        fill(&d, false, "new");
+        d.commit().unwrap();
+        assert_eq!(contents(&d), ["new"; 3]);
+        assert!(!d.journal.exists());
+    }
 }

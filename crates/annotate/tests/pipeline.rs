@@ -64,6 +64,31 @@ fn tiny_building_end_to_end_and_bad_inputs() {
     let missing = dir.path().join("no_such_traj.ply");
     let err = build_map(&dataset, &mcfg, &from(missing.clone()), &|_| {}).unwrap_err();
     assert!(matches!(err, AnnotateError::Poses { ref path, .. } if *path == missing), "{err}");
+    // a failed rebuild (a refinement session that does not exist) changes nothing: the map
+    // that was there stays, byte for byte, and no staging folder is left
+    let kept = dataset.map_dir("from_poses");
+    let before = std::fs::read(kept.join("map_update_0000.ply")).unwrap();
+    let traj = dataset.map_dir(&built.map).join("traj_slam.ply");
+    let failing = MapBuildOptions { refine: vec!["nope".into()], ..from(traj) };
+    assert!(build_map(&dataset, &mcfg, &failing, &|_| {}).is_err());
+    assert_eq!(std::fs::read(kept.join("map_update_0000.ply")).unwrap(), before);
+    assert!(!kept.join("map_update_0001.ply").exists());
+    let hidden: Vec<_> = std::fs::read_dir(dir.path().join("slam_offline"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "{hidden:?}");
+    // a map name is a plain folder name: nothing is written outside the dataset root
+    for bad in ["../../x", "a/b", ".hidden", ""] {
+        let opts = MapBuildOptions { map_name: Some(bad.into()), ..opts.clone() };
+        let err = build_map(&dataset, &mcfg, &opts, &|_| {}).unwrap_err();
+        assert!(matches!(err, AnnotateError::MapName { .. }), "{bad}: {err}");
+    }
+    assert!(!dir.path().parent().unwrap().join("x").exists());
+    // two maps now: annotating needs a choice, and says so
+    let err = LoadedMap::load(&dataset, None, &cfg).unwrap_err();
+    assert!(matches!(err, AnnotateError::SeveralMaps { .. }) && err.to_string().contains("--map"), "{err}");
 
     // Bad sessions beside the good one.
     let runs = dir.path().join("runs");
@@ -88,7 +113,7 @@ fn tiny_building_end_to_end_and_bad_inputs() {
     let traj = Trajectory::new(stamps, vec![Iso3::identity(); 10]).unwrap();
     foresee_io::poses::write_poses(&runs.join("shifted_poses/loc_pose.ply"), &traj).unwrap();
 
-    let map = LoadedMap::load(&dataset, None, &cfg).unwrap();
+    let map = LoadedMap::load(&dataset, Some(&built.map), &cfg).unwrap();
     let sessions: Vec<String> =
         [crowd.as_str(), "no_frames", "bare_frames", "shifted_poses", "absent"].iter().map(|s| s.to_string()).collect();
     let reports = annotate_sessions(&dataset, &sessions, &map, &cfg, &AnnotateOptions::default(), &|_| {});

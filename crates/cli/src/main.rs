@@ -65,12 +65,42 @@ enum Command {
     Config(cmd::config::ConfigCommand),
 }
 
+/// The exit status of a process killed by SIGPIPE (128 + 13), which a shell reports for a
+/// writer whose reader went away (`foresee … | head`).
+const BROKEN_PIPE_STATUS: i32 = 141;
+
 fn main() {
+    quiet_on_broken_pipe();
     let cli = Cli::parse();
     if let Err(err) = run(cli) {
+        let broken_pipe = err
+            .chain()
+            .any(|e| e.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe));
+        if broken_pipe {
+            std::process::exit(BROKEN_PIPE_STATUS);
+        }
         eprintln!("error: {err:#}");
         std::process::exit(1);
     }
+}
+
+/// Rust ignores SIGPIPE, so `println!` to a closed pipe panics ("failed printing to stdout:
+/// Broken pipe"); a Unix tool stops quietly instead. The hook recognises that panic and exits
+/// with SIGPIPE's status, leaving every other panic to the default hook.
+fn quiet_on_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let text = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if text.starts_with("failed printing to std") && text.contains("Broken pipe") {
+            std::process::exit(BROKEN_PIPE_STATUS);
+        }
+        default(info);
+    }));
 }
 
 fn run(cli: Cli) -> Result<()> {

@@ -230,3 +230,33 @@ fn nav_encounters_on_a_simulated_session() {
     assert_eq!(v["frames"], 10);
     assert_eq!(v["labels"], "ground truth");
 }
+
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    use std::process::Stdio;
+    // `foresee … | head` whose reader has gone: writing to a pipe without a reader fails at once
+    let mut child = foresee().args(["config", "show"]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{err}");
+    assert_eq!(out.status.code(), Some(141), "SIGPIPE's status, as a shell reports it");
+}
+
+#[test]
+fn a_second_writer_is_refused_naming_the_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("data");
+    let held = foresee_io::lock::WriterLock::acquire(&root, "foresee sim record (held by this test)").unwrap();
+    let out = foresee()
+        .args(["sim", "record", "--world", "atrium", "--duration", "1", "--out"])
+        .arg(&root)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("pid {}", std::process::id())) && err.contains("held by this test"), "{err}");
+    assert!(!root.join("runs").exists() || std::fs::read_dir(root.join("runs")).unwrap().next().is_none());
+    drop(held);
+}

@@ -154,6 +154,30 @@ fn train_resume_eval_predict() {
         assert_eq!(sa, sb);
         assert!((la - lb).abs() <= 1e-4 * la.abs().max(1.0), "step {sa}: {la} vs resumed {lb}");
     }
+    // a finished checkpoint is not overwritten by a fresh run without --force
+    let mut args = vec!["train", r, "--out", b, "--epochs", "2"];
+    args.extend(common);
+    fails(&args, &["--resume", "--force", "train_state.json"]);
+    // a checkpoint with flipped bytes (same size) is refused on load, naming the file
+    let out_c = dir.path().join("c");
+    std::fs::create_dir_all(&out_c).unwrap();
+    for e in std::fs::read_dir(&out_b).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_file() {
+            std::fs::copy(e.path(), out_c.join(e.file_name())).unwrap();
+        }
+    }
+    let mut w = std::fs::read(out_c.join("model.bpk")).unwrap();
+    let mid = w.len() / 2;
+    for x in &mut w[mid..mid + 64] {
+        *x ^= 0x5a;
+    }
+    std::fs::write(out_c.join("model.bpk"), &w).unwrap();
+    let c_out = out_c.to_str().unwrap();
+    fails(&["eval", "sogm", r, "--checkpoint", c_out, "--sessions", val_s], &["model.bpk", "corrupted"]);
+    let mut args = vec!["train", r, "--out", c_out, "--epochs", "3", "--resume"];
+    args.extend(common);
+    fails(&args, &["model.bpk", "corrupted"]);
     // warm-up and a weight average: the log's rate ramps up, the model is the average (not
     // the trained weights, kept beside it), and a resumed run follows the same curve
     let steady = dir.path().join("steady.toml");

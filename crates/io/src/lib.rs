@@ -3,7 +3,9 @@
 
 pub mod atomic;
 pub mod config;
+pub mod digest;
 pub mod labels;
+pub mod lock;
 pub mod ply;
 pub mod poses;
 pub mod stats;

@@ -264,6 +264,14 @@ impl Session {
         self.root.join("collisions").join(&self.name)
     }
 
+    /// `annotation/<session>.commit`: present while the annotation's three folders are being
+    /// replaced (written before the first rename, removed after the last). A session with this
+    /// file is half committed: readers treat it as not annotated, and the next `annotate` run
+    /// finishes the commit.
+    pub fn annotation_commit_path(&self) -> PathBuf {
+        self.root.join("annotation").join(format!("{}.commit", self.name))
+    }
+
     /// The SOGM points file of a stamp.
     pub fn collisions_path(&self, stamp: Stamp) -> PathBuf {
         self.collisions_dir().join(format!("{stamp}_2D.ply"))

@@ -26,24 +26,31 @@ pub struct CheckpointMeta {
     pub crate_version: String,
     /// The full model config.
     pub config: NetConfig,
+    /// SHA-256 of the weights file, checked on load (absent in checkpoints written before
+    /// digests were kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights_sha256: Option<String>,
 }
 
 fn paths(stem: &Path) -> (PathBuf, PathBuf) {
     (stem.with_extension("bpk"), stem.with_extension("json"))
 }
 
-/// Saves `model` as `<stem>.bpk` + `<stem>.json` (any extension of `stem` is replaced).
+/// Saves `model` as `<stem>.bpk` + `<stem>.json` (any extension of `stem` is replaced): the
+/// weights first, then the config with the weights' digest.
 pub fn save_checkpoint(model: &SogmNet, stem: &Path) -> Result<()> {
     let (bpk, json) = paths(stem);
+    model.clone().save_file(&bpk).map_err(|e| NetError::Record { path: bpk.clone(), message: e.to_string() })?;
+    let digest = foresee_io::digest::sha256_file(&bpk).map_err(|source| NetError::Io { path: bpk.clone(), source })?;
     let meta = CheckpointMeta {
         format_version: CHECKPOINT_VERSION,
         crate_version: env!("CARGO_PKG_VERSION").into(),
         config: model.config.clone(),
+        weights_sha256: Some(digest),
     };
     let text =
         serde_json::to_string_pretty(&meta).map_err(|source| NetError::Metadata { path: json.clone(), source })?;
-    std::fs::write(&json, text).map_err(|source| NetError::Io { path: json.clone(), source })?;
-    model.clone().save_file(&bpk).map_err(|e| NetError::Record { path: bpk, message: e.to_string() })
+    std::fs::write(&json, text).map_err(|source| NetError::Io { path: json.clone(), source })
 }
 
 /// Reads the metadata of a checkpoint.
@@ -72,6 +79,13 @@ pub fn load_checkpoint(model: SogmNet, stem: &Path) -> Result<SogmNet> {
     }
     if &meta.config != expected {
         return Err(mismatch(": same preset name, different config".into()));
+    }
+    if let Some(expected) = &meta.weights_sha256 {
+        let found =
+            foresee_io::digest::sha256_file(&bpk).map_err(|source| NetError::Io { path: bpk.clone(), source })?;
+        if &found != expected {
+            return Err(NetError::Corrupt { path: bpk, expected: expected.clone(), found });
+        }
     }
     model.try_load_file(&bpk).map_err(|e| NetError::Record { path: bpk, message: e.to_string() })
 }

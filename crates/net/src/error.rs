@@ -102,6 +102,19 @@ pub enum NetError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A file whose content is not the one its checkpoint recorded (corrupted, or from another
+    /// checkpoint).
+    #[error(
+        "{path} is corrupted or belongs to another checkpoint: its SHA-256 is {found}, the checkpoint recorded {expected}"
+    )]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// The recorded digest.
+        expected: String,
+        /// The file's digest.
+        found: String,
+    },
     /// burn's record store refused the weights file.
     #[error("checkpoint weights {path}: {message}")]
     Record {

@@ -40,6 +40,8 @@ pub struct TrainOptions<'a> {
     pub out: PathBuf,
     /// Continue the run saved in `out`.
     pub resume: bool,
+    /// Without `resume`, start afresh over a checkpoint in `out` (without: refused).
+    pub force: bool,
     /// Set (e.g. by a Ctrl-C handler) to save a checkpoint and stop after the current step.
     pub stop: &'a AtomicBool,
     /// Where the network trains (the CPU by default; a CUDA GPU with the `cuda` feature).
@@ -281,7 +283,23 @@ pub fn train(
     let mut optim = cfg.optim.init();
     let mut average = cfg.optim.ema_decay.map(|d| WeightAverage::new(d, &model));
     let mut saved = None;
+    // one writer at a time on the output folder, for the whole run
+    let _lock = foresee_io::lock::WriterLock::acquire(out, &foresee_io::lock::this_command())?;
+    recover_checkpoint(out)?;
+    if !opts.resume && !opts.force && out.join(files::STATE).exists() {
+        return Err(DataError::BadFile {
+            path: out.join(files::STATE),
+            reason: "a checkpoint is already there: continue it with --resume, or start afresh over it with --force"
+                .into(),
+        });
+    }
     if opts.resume {
+        // the state names the digests of the files it was saved with
+        let path = out.join(files::STATE);
+        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+        let state: TrainState = serde_json::from_str(&text)
+            .map_err(|e| DataError::BadFile { path: path.clone(), reason: e.to_string() })?;
+        verify_checkpoint(out, &state)?;
         // the checkpoint first: a model of another preset is refused before any data is read
         if let Some(d) = cfg.optim.ema_decay {
             model = load_checkpoint(model, &out.join(files::TRAIN_MODEL))?;
@@ -292,16 +310,18 @@ pub fn train(
         }
         let opath = out.join(files::OPTIMIZER);
         optim = optim.load(&opath).map_err(|e| DataError::BadFile { path: opath, reason: e.to_string() })?;
-        let path = out.join(files::STATE);
-        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
-        let state: TrainState = serde_json::from_str(&text)
-            .map_err(|e| DataError::BadFile { path: path.clone(), reason: e.to_string() })?;
         saved = Some(state);
     }
     let (roots, val_sessions) = index_roots(cfg, opts)?;
     let val = eval_frames(&val_sessions, &cfg.data, &cfg.net, 1, cfg.val_frames);
     let mut sampler = Sampler::for_roots(&cfg.sampler, &roots, cfg.seed)?;
-    let mut state = TrainState { epoch: 0, step_in_epoch: 0, global_step: 0, sampler: sampler.state.clone() };
+    let mut state = TrainState {
+        epoch: 0,
+        step_in_epoch: 0,
+        global_step: 0,
+        sampler: sampler.state.clone(),
+        files: Default::default(),
+    };
     if let Some(s) = saved {
         sampler.restore(s.sampler.clone())?;
         state = s;
@@ -420,8 +440,15 @@ pub fn train(
     Ok(TrainOutcome::Finished)
 }
 
-/// Writes the model(s), optimiser and state under temporary names, then renames them. With a
-/// weight average, the average is the model and the trained weights go to `model_train`.
+/// The folder a checkpoint is written into before it replaces the one in the output folder.
+const PENDING: &str = "checkpoint.partial";
+
+/// Writes a checkpoint as one unit: the model(s), the optimiser and, last, the state (with the
+/// digests of the other files) go into `out/checkpoint.partial/`, which then replaces the
+/// files in `out` one by one, the state last. A run killed while writing the folder leaves the
+/// previous checkpoint untouched; one killed between the renames is finished by
+/// [`recover_checkpoint`] on the next start. With a weight average, the average is the model
+/// and the trained weights go to `model_train`.
 fn save(
     out: &Path,
     model: &SogmNet,
@@ -434,26 +461,156 @@ fn save(
     // network keeps the unmerged value; `valid` merges them, so that a resumed run starts from
     // the statistics an uninterrupted one goes on with
     drop(model.valid());
+    let pending = out.join(PENDING);
+    if pending.exists() {
+        std::fs::remove_dir_all(&pending).map_err(io_err(&pending))?;
+    }
+    std::fs::create_dir_all(&pending).map_err(io_err(&pending))?;
     let mut nets = vec![(average.map_or(model, WeightAverage::model), files::MODEL)];
     if average.is_some() {
         nets.push((model, files::TRAIN_MODEL));
     }
-    let mut renames = Vec::new();
+    let mut names = Vec::new();
     for (net, stem) in nets {
-        let tmp = out.join(format!("{stem}-tmp"));
-        save_checkpoint(net, &tmp)?;
-        for ext in ["bpk", "json"] {
-            renames.push((tmp.with_extension(ext), out.join(stem).with_extension(ext)));
+        save_checkpoint(net, &pending.join(stem))?;
+        names.extend(["bpk", "json"].map(|ext| format!("{stem}.{ext}")));
+    }
+    let opath = pending.join(files::OPTIMIZER);
+    optim.save(&opath).map_err(|e| DataError::BadFile { path: opath.clone(), reason: e.to_string() })?;
+    names.push(files::OPTIMIZER.to_string());
+    let mut state = state.clone();
+    state.files.clear();
+    for name in &names {
+        let p = pending.join(name);
+        state.files.insert(name.clone(), foresee_io::digest::sha256_file(&p).map_err(io_err(&p))?);
+    }
+    let spath = pending.join(files::STATE);
+    let text = serde_json::to_string_pretty(&state).unwrap_or_default();
+    foresee_io::atomic::write_bytes_atomic(&spath, text.as_bytes()).map_err(io_err(&spath))?;
+    recover_checkpoint(out)?;
+    log.plot()
+}
+
+/// Finishes a checkpoint commit: when `out/checkpoint.partial/` holds a state file (it is
+/// written last), its files replace those in `out`, the state last; a folder without one is an
+/// unfinished write and is removed (the previous checkpoint stands).
+pub fn recover_checkpoint(out: &Path) -> DataResult<()> {
+    let pending = out.join(PENDING);
+    if !pending.is_dir() {
+        return Ok(());
+    }
+    let spath = pending.join(files::STATE);
+    if spath.exists() {
+        let mut names: Vec<_> = std::fs::read_dir(&pending)
+            .map_err(io_err(&pending))?
+            .filter_map(|e| e.ok().map(|e| e.file_name()))
+            .filter(|n| n != files::STATE)
+            .collect();
+        names.sort();
+        for name in names {
+            let to = out.join(&name);
+            std::fs::rename(pending.join(&name), &to).map_err(io_err(&to))?;
+        }
+        let to = out.join(files::STATE);
+        std::fs::rename(&spath, &to).map_err(io_err(&to))?;
+    }
+    std::fs::remove_dir_all(&pending).map_err(io_err(&pending))
+}
+
+/// Checks that the files of the checkpoint in `out` are the ones `state` was saved with
+/// (states written before digests were kept name none, and pass).
+pub fn verify_checkpoint(out: &Path, state: &TrainState) -> DataResult<()> {
+    for (name, expected) in &state.files {
+        let path = out.join(name);
+        let found = foresee_io::digest::sha256_file(&path).map_err(io_err(&path))?;
+        if &found != expected {
+            return Err(DataError::BadFile {
+                path,
+                reason: format!(
+                    "not the file {} was saved with (SHA-256 {found}, expected {expected}): the checkpoint is corrupted or mixed with another one",
+                    files::STATE
+                ),
+            });
         }
     }
-    let otmp = out.join("optimizer-tmp.bpk");
-    optim.save(&otmp).map_err(|e| DataError::BadFile { path: otmp.clone(), reason: e.to_string() })?;
-    renames.push((otmp, out.join(files::OPTIMIZER)));
-    for (from, to) in renames {
-        std::fs::rename(&from, &to).map_err(io_err(&to))?;
+    Ok(())
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, files: &[(&str, &str)]) {
+        std::fs::create_dir_all(dir).unwrap();
+        for (n, t) in files {
+            std::fs::write(dir.join(n), t).unwrap();
+        }
     }
-    let spath = out.join(files::STATE);
-    let text = serde_json::to_string_pretty(state).unwrap_or_default();
-    foresee_io::atomic::write_bytes_atomic(&spath, text.as_bytes()).map_err(io_err(&spath))?;
-    log.plot()
+
+    fn read(dir: &Path, n: &str) -> String {
+        std::fs::read_to_string(dir.join(n)).unwrap()
+    }
+
+    const NAMES: [&str; 4] = ["model.bpk", "model.json", "optimizer.bpk", files::STATE];
+
+    #[test]
+    fn a_checkpoint_commit_killed_between_renames_is_finished_on_the_next_start() {
+        // every point of the commit: after 0..=3 of the four renames
+        for done in 0..NAMES.len() {
+            let out = tempfile::tempdir().unwrap();
+            let old: Vec<_> = NAMES.iter().map(|n| (*n, "old")).collect();
+            write(out.path(), &old);
+            let pending = out.path().join(PENDING);
+            let new: Vec<_> = NAMES.iter().map(|n| (*n, "new")).collect();
+            write(&pending, &new);
+            // the renames go in name order with the state last, as `recover_checkpoint` does
+            let mut order: Vec<&str> = NAMES.iter().copied().filter(|n| *n != files::STATE).collect();
+            order.sort();
+            order.push(files::STATE);
+            for n in &order[..done] {
+                std::fs::rename(pending.join(n), out.path().join(n)).unwrap();
+            }
+            recover_checkpoint(out.path()).unwrap();
+            for n in NAMES {
+                assert_eq!(read(out.path(), n), "new", "{n} after {done} renames");
+            }
+            assert!(!pending.exists());
+        }
+    }
+
+    #[test]
+    fn an_unfinished_checkpoint_write_is_dropped() {
+        let out = tempfile::tempdir().unwrap();
+        let old: Vec<_> = NAMES.iter().map(|n| (*n, "old")).collect();
+        write(out.path(), &old);
+        // the state is written last: without it, the folder is incomplete
+        write(&out.path().join(PENDING), &[("model.bpk", "half")]);
+        recover_checkpoint(out.path()).unwrap();
+        for n in NAMES {
+            assert_eq!(read(out.path(), n), "old", "{n}");
+        }
+        assert!(!out.path().join(PENDING).exists());
+    }
+
+    #[test]
+    fn digests_name_a_mixed_file() {
+        let out = tempfile::tempdir().unwrap();
+        write(out.path(), &[("model.bpk", "weights"), ("optimizer.bpk", "moments")]);
+        let mut state = TrainState {
+            epoch: 1,
+            step_in_epoch: 0,
+            global_step: 3,
+            sampler: crate::sampler::SamplerState { draws: 0, potentials: Vec::new() },
+            files: Default::default(),
+        };
+        verify_checkpoint(out.path(), &state).unwrap();
+        for (n, t) in [("model.bpk", "weights"), ("optimizer.bpk", "moments")] {
+            state.files.insert(n.into(), foresee_io::digest::sha256_hex(t.as_bytes()));
+        }
+        verify_checkpoint(out.path(), &state).unwrap();
+        write(out.path(), &[("optimizer.bpk", "other moments")]);
+        let err = verify_checkpoint(out.path(), &state).unwrap_err().to_string();
+        assert!(err.contains("optimizer.bpk") && err.contains("corrupted"), "{err}");
+    }
 }

@@ -117,6 +117,10 @@ pub struct TrainState {
     pub global_step: u64,
     /// The sampler state for the next batch.
     pub sampler: SamplerState,
+    /// SHA-256 of every other file of the checkpoint, by file name: a resumed run checks that
+    /// the weights and optimiser it loads are the ones this state was saved with.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub files: std::collections::BTreeMap<String, String>,
 }
 
 #[cfg(test)]

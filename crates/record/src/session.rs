@@ -180,6 +180,22 @@ pub enum RecordError {
     /// The dataset layout.
     #[error(transparent)]
     Store(#[from] StoreError),
+    /// A session of this name exists, recorded with other parameters.
+    #[error(
+        "session '{session}' is already recorded with {field} = {recorded}, not {asked} ({path}): give another --name or --seed, or remove the session"
+    )]
+    Mismatch {
+        /// The session.
+        session: String,
+        /// Its `sim/session.toml`.
+        path: PathBuf,
+        /// The first parameter that differs (a dotted TOML path).
+        field: String,
+        /// Its recorded value.
+        recorded: String,
+        /// The value asked for now.
+        asked: String,
+    },
     /// Another file.
     #[error("{path}: {source}")]
     Io {
@@ -262,6 +278,7 @@ pub fn record_session(
     let final_session = dataset.session_unchecked(&name);
     let complete_marker = final_session.sim_dir().join("session.toml");
     if complete_marker.exists() {
+        check_same_recording(&name, &complete_marker, opts)?;
         let frames = final_session.frames()?.len();
         return Ok(RecordSummary { session: name, frames, recorded: false, ..RecordSummary::empty() });
     }
@@ -381,6 +398,52 @@ pub fn record_session(
     }
     std::fs::rename(session.run_dir(), final_session.run_dir()).map_err(io(&final_session.run_dir()))?;
     Ok(summary)
+}
+
+/// Refuses to skip a recorded session whose parameters (all but its name) differ from `opts`.
+fn check_same_recording(session: &str, path: &std::path::Path, opts: &RecordOptions) -> Result<(), RecordError> {
+    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    let recorded: toml::Value = toml::from_str(&text)
+        .map_err(|e| RecordError::Option { field: "session.toml", reason: format!("{}: {e}", path.display()) })?;
+    let asked =
+        toml::Value::try_from(opts).map_err(|e| RecordError::Option { field: "options", reason: e.to_string() })?;
+    let strip = |mut v: toml::Value| {
+        if let Some(t) = v.as_table_mut() {
+            t.remove("name");
+        }
+        v
+    };
+    match first_difference("", &strip(recorded), &strip(asked)) {
+        None => Ok(()),
+        Some((field, recorded, asked)) => Err(RecordError::Mismatch {
+            session: session.to_string(),
+            path: path.to_path_buf(),
+            field,
+            recorded,
+            asked,
+        }),
+    }
+}
+
+/// The first key (dotted path) where two TOML values differ, with both values.
+fn first_difference(at: &str, a: &toml::Value, b: &toml::Value) -> Option<(String, String, String)> {
+    let show = |v: Option<&toml::Value>| v.map_or_else(|| "(absent)".to_string(), |v| v.to_string());
+    match (a, b) {
+        (toml::Value::Table(x), toml::Value::Table(y)) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            keys.into_iter().find_map(|k| {
+                let path = if at.is_empty() { k.clone() } else { format!("{at}.{k}") };
+                match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => first_difference(&path, u, v),
+                    (u, v) => Some((path, show(u), show(v))),
+                }
+            })
+        }
+        _ if a == b => None,
+        _ => Some((at.to_string(), a.to_string(), b.to_string())),
+    }
 }
 
 fn snapshot(sim: &Simulation) -> Snapshot {

@@ -78,6 +78,13 @@ fn crowd_session_layout_and_stats() {
     // A second call skips the finished session.
     let again = record_session(&ds, &opts, &mut |_, _| {}).unwrap();
     assert!(!again.recorded);
+    // the same name with other parameters is refused, naming the first that differs
+    let mut longer = opts.clone();
+    longer.duration_s += 1.0;
+    let err = record_session(&ds, &longer, &mut |_, _| {}).unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, foresee_record::RecordError::Mismatch { .. }), "{msg}");
+    assert!(msg.contains("duration_s") && msg.contains("session.toml"), "{msg}");
 }
 
 #[test]

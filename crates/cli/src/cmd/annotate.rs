@@ -123,6 +123,7 @@ impl Bars {
 pub fn map(c: MapCommand) -> Result<()> {
     let MapCommand::Build(a) = c;
     let dataset = Dataset::open(&a.root)?;
+    let _lock = super::lock_writer(&a.root)?;
     let mut cfg = match &a.config {
         Some(p) => foresee_io::config::load_toml::<MapBuildConfig>(p)?,
         None => MapBuildConfig::default(),
@@ -170,6 +171,7 @@ pub fn map(c: MapCommand) -> Result<()> {
 /// Runs `annotate`.
 pub fn annotate(a: AnnotateArgs) -> Result<()> {
     let dataset = Dataset::open(&a.root)?;
+    let _lock = super::lock_writer(&a.root)?;
     let cfg = match &a.config {
         Some(p) => foresee_io::config::load_toml::<AnnotateConfig>(p)?,
         None => AnnotateConfig::default(),
@@ -225,7 +227,13 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
         }
     }
     if failed > 0 {
-        bail!("{failed} of {} sessions failed (see the summary)", reports.len());
+        // each cause on stderr too (stdout may be a JSON pipe or scrolled away)
+        for r in &reports {
+            if let SessionOutcome::Failed(why) = &r.outcome {
+                eprintln!("session {} failed: {why}", r.session);
+            }
+        }
+        bail!("{failed} of {} sessions failed", reports.len());
     }
     if let Some((s, Err(why))) = evals.iter().find(|(_, e)| e.is_err()) {
         bail!("evaluation of {s} failed: {why}");

@@ -467,6 +467,7 @@ pub(super) fn train_run(
         sessions: data.sessions,
         out: dir.to_path_buf(),
         resume: state.is_some(),
+        force: false,
         stop: &stop,
         device: foresee_net::ComputeDevice::Cpu,
         engine: None,

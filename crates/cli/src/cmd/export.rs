@@ -46,7 +46,7 @@ pub struct PlyArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Export every n-th frame's points.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = super::at_least_one::<usize>)]
     pub every: usize,
     /// Start of the span, s from the first frame (default: the first frame).
     #[arg(long)]
@@ -111,9 +111,7 @@ impl PlyScene {
 /// Runs an `export` subcommand.
 pub fn run(c: ExportCommand) -> Result<()> {
     let ExportCommand::Ply(a) = c;
-    if a.every == 0 {
-        bail!("--every must be at least 1");
-    }
+    super::check_span(a.from, a.to)?;
     let dataset = Dataset::open(&a.root)?;
     let sd = SessionData::open(&dataset, &a.session)?;
     if sd.frames.is_empty() {

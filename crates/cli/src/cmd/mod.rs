@@ -32,3 +32,39 @@ impl RunFlags {
         self.quiet || self.json
     }
 }
+
+/// Takes the writer lock on `dir` for this command (a second writer is refused, naming this
+/// process), held until the returned guard drops.
+pub(crate) fn lock_writer(dir: &std::path::Path) -> anyhow::Result<foresee_io::lock::WriterLock> {
+    Ok(foresee_io::lock::WriterLock::acquire(dir, &foresee_io::lock::this_command())?)
+}
+
+/// A clap value parser for counts that must be at least 1 (`--every`, `--size`, …).
+pub(crate) fn at_least_one<T: std::str::FromStr + PartialOrd + From<u8>>(s: &str) -> Result<T, String>
+where
+    T::Err: std::fmt::Display,
+{
+    let v: T = s.parse().map_err(|e: T::Err| e.to_string())?;
+    if v < T::from(1) { Err("must be at least 1".into()) } else { Ok(v) }
+}
+
+/// A clap value parser for a crowd density, people per m², in `[0, 2]` (as `sim record`
+/// accepts).
+pub(crate) fn crowd_density(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e: std::num::ParseFloatError| e.to_string())?;
+    if v.is_finite() && (0.0..=2.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("must be in [0, 2] people per m², got {v}"))
+    }
+}
+
+/// Refuses a time span whose start is after its end.
+pub(crate) fn check_span(from: Option<f64>, to: Option<f64>) -> anyhow::Result<()> {
+    if let (Some(f), Some(t)) = (from, to)
+        && f.partial_cmp(&t).is_none_or(|o| o == std::cmp::Ordering::Greater)
+    {
+        anyhow::bail!("--from {f} is after --to {t}");
+    }
+    Ok(())
+}

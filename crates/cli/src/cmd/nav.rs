@@ -39,7 +39,7 @@ pub struct ExperimentArgs {
     #[arg(long, default_value_t = 20)]
     pub runs: usize,
     /// People per m² (Flow1/2/3 = 0.08/0.14/0.20).
-    #[arg(long, default_value_t = 0.14)]
+    #[arg(long, default_value_t = 0.14, value_parser = super::crowd_density)]
     pub density: f64,
     /// Seed of run 0 (run i uses seed0 + i).
     #[arg(long, default_value_t = 1)]
@@ -187,6 +187,7 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
     let total = (cfg.runs * cfg.methods.len()) as u64;
     let bar = progress::bar(a.quiet || a.json, total, "navigation runs", "runs");
     let start = std::time::Instant::now();
+    let _lock = super::lock_writer(&a.out)?;
     let results = foresee_nav::experiment::run_experiment_with(
         &cfg,
         Some(&a.out),

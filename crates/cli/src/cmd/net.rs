@@ -88,6 +88,10 @@ pub struct TrainArgs {
     /// Continue the run in --out exactly (weights, optimiser, epoch, sampler).
     #[arg(long)]
     pub resume: bool,
+    /// Start afresh over a checkpoint already in --out (without, a checkpoint there is
+    /// refused: continue it with --resume).
+    #[arg(long, conflicts_with = "resume")]
+    pub force: bool,
     /// Sessions held out for validation, comma separated.
     #[arg(long, value_delimiter = ',')]
     pub val_sessions: Vec<String>,
@@ -137,7 +141,7 @@ pub struct PredictArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Pixels per grid cell in the pictures.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = super::at_least_one::<u32>)]
     pub px_per_cell: u32,
     /// No progress bar.
     #[arg(long)]
@@ -166,7 +170,7 @@ pub struct EvalSogmArgs {
     #[arg(long, value_delimiter = ',')]
     pub sessions: Vec<String>,
     /// Evaluate every N-th usable frame.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = super::at_least_one::<usize>)]
     pub every: usize,
     /// At most this many frames (0 = all).
     #[arg(long, default_value_t = 0)]
@@ -306,6 +310,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
         sessions: a.sessions.clone(),
         out: a.out.clone(),
         resume: a.resume,
+        force: a.force,
         stop: &stop,
         device: a.device,
         engine: a.engine,
@@ -374,6 +379,7 @@ pub fn load_model(dir: &Path, preset: Option<&str>) -> Result<SogmNet> {
 
 /// Runs `predict`.
 pub fn predict(a: PredictArgs) -> Result<()> {
+    super::check_span(a.from, a.to)?;
     let model = load_model(&a.checkpoint, a.preset.as_deref())?;
     let data = data_config_of(&a.checkpoint)?;
     let ds = Dataset::open(&a.root)?;
@@ -385,7 +391,7 @@ pub fn predict(a: PredictArgs) -> Result<()> {
         (None, None) => None,
         (f, t) => Some([f.unwrap_or(0.0), t.unwrap_or(f64::INFINITY)]),
     };
-    let opts = PredictOptions { frame, span_s, out: out.clone(), px_per_cell: a.px_per_cell.max(1), gif_delay_cs: 10 };
+    let opts = PredictOptions { frame, span_s, out: out.clone(), px_per_cell: a.px_per_cell, gif_delay_cs: 10 };
     let bar = crate::progress::bar(a.quiet, 0, "predict", "frames");
     let s = predict_session(&model, &sd, &data, &opts, &mut |done, total| {
         bar.set_length(total as u64);

@@ -89,10 +89,10 @@ pub struct RenderArgs {
     #[arg(long)]
     pub until: Option<f64>,
     /// GIF frame step, lidar frames (1 = every frame).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = super::at_least_one::<usize>)]
     pub every: usize,
     /// Longer side of the picture, pixels.
-    #[arg(long, default_value_t = 800)]
+    #[arg(long, default_value_t = 800, value_parser = super::at_least_one::<u32>)]
     pub size: u32,
     /// Output file (default: <root>/renders/<session>_<t>.png or .gif).
     #[arg(long)]
@@ -156,6 +156,7 @@ fn record(a: RecordArgs) -> Result<()> {
         Some(name) => lidar_preset(name)?,
         None => config.lidar,
     };
+    let _lock = super::lock_writer(&a.out)?;
     let dataset = Dataset::create(&a.out)?;
     let bar = progress::bar(a.quiet || a.json, 0, &format!("recording {}", opts.session_name()), "frames");
     let start = std::time::Instant::now();

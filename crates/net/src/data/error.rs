@@ -8,6 +8,9 @@ use crate::error::NetError;
 /// Everything that can go wrong between the dataset on disk and a trained model.
 #[derive(Debug, thiserror::Error)]
 pub enum DataError {
+    /// Another process is writing the same output folder.
+    #[error(transparent)]
+    Locked(#[from] foresee_io::lock::LockError),
     /// The dataset store refused a root or a session.
     #[error(transparent)]
     Store(#[from] foresee_io::StoreError),

@@ -40,7 +40,11 @@ pub fn annotated_sessions<'a>(
 ) -> DataResult<Vec<String>> {
     let mut out = Vec::new();
     for n in names {
-        if !foresee_io::Session::list_stamped(&dataset.session(n)?.annotated_frames_dir(), "")?.is_empty() {
+        let session = dataset.session(n)?;
+        // a session whose annotation is being replaced is not annotated until the commit ends
+        if !session.annotation_commit_path().exists()
+            && !foresee_io::Session::list_stamped(&session.annotated_frames_dir(), "")?.is_empty()
+        {
             out.push(n.clone());
         }
     }
