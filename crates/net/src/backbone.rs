@@ -1,7 +1,7 @@
 //! The 3D KP-FCNN: simple / resnetb_strided / resnetb encoder, nearest-upsample + unary decoder
 //! and the two point heads (ref §3.2).
 
-use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
+use burn::nn::{BatchNorm, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::leaky_relu;
 
@@ -27,7 +27,7 @@ impl UnaryBlock {
     /// `in → out` with batch norm (`bn_momentum`) and an optional activation.
     pub fn new(i: usize, o: usize, bn_momentum: Option<f64>, slope: Option<f64>, device: &Device) -> Self {
         let linear = LinearConfig::new(i, o).with_bias(bn_momentum.is_none()).init(device);
-        let bn = bn_momentum.map(|m| BatchNormConfig::new(o).with_momentum(m).init(device));
+        let bn = bn_momentum.map(|m| crate::model::batch_norm(o, m, device));
         Self { linear, bn, slope }
     }
 
@@ -183,7 +183,7 @@ impl Backbone {
             encoder.push(ConvBlock {
                 unary1: (!simple && i != mid).then(|| UnaryBlock::new(i, mid, m, slope, device)),
                 conv,
-                bn: BatchNormConfig::new(mid).with_momentum(bb.batch_norm_momentum).init(device),
+                bn: crate::model::batch_norm(mid, bb.batch_norm_momentum, device),
                 unary2: (!simple).then(|| UnaryBlock::new(mid, o, m, None, device)),
                 shortcut: (!simple && i != o).then(|| UnaryBlock::new(i, o, m, None, device)),
                 simple,

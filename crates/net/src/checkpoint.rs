@@ -89,3 +89,61 @@ pub fn load_checkpoint(model: SogmNet, stem: &Path) -> Result<SogmNet> {
     }
     model.try_load_file(&bpk).map_err(|e| NetError::Record { path: bpk, message: e.to_string() })
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::device::ComputeDevice;
+
+    fn ids(model: &SogmNet) -> Vec<u64> {
+        struct Ids(Vec<u64>);
+        impl burn::module::ModuleVisitor for Ids {
+            fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<burn::prelude::Tensor<D>>) {
+                self.0.push(p.id.val());
+            }
+        }
+        let mut v = Ids(Vec::new());
+        model.visit(&mut v);
+        v.0
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_checkpoint_bytes_and_distinct_ids() {
+        let cfg = NetConfig::tiny();
+        let device = ComputeDevice::Cpu.burn().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (cfg.init(&device).unwrap(), cfg.init(&device).unwrap());
+        save_checkpoint(&a, &dir.path().join("a")).unwrap();
+        save_checkpoint(&b, &dir.path().join("b")).unwrap();
+        let read = |n: &str| std::fs::read(dir.path().join(n)).unwrap();
+        assert!(read("a.bpk") == read("b.bpk"), "parameter and running-statistics ids are seeded");
+        // every parameter and running statistic has its own id, and a loaded model keeps them
+        let mut all = ids(&a);
+        let n = all.len();
+        all.sort_unstable();
+        all.dedup();
+        assert_eq!(all.len(), n);
+        let loaded = load_checkpoint(cfg.init(&device).unwrap(), &dir.path().join("a")).unwrap();
+        assert_eq!(ids(&loaded), ids(&a));
+        // another seed, other ids
+        let other = NetConfig { seed: cfg.seed + 1, ..cfg.clone() }.init(&device).unwrap();
+        assert!(ids(&other).iter().zip(ids(&a)).all(|(x, y)| *x != y));
+    }
+
+    #[test]
+    fn flipped_weight_bytes_are_refused_naming_the_file() {
+        let cfg = NetConfig::tiny();
+        let device = ComputeDevice::Cpu.burn().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let stem = dir.path().join("m");
+        save_checkpoint(&cfg.init(&device).unwrap(), &stem).unwrap();
+        let mut w = std::fs::read(stem.with_extension("bpk")).unwrap();
+        let k = w.len() - 100;
+        w[k] ^= 1;
+        std::fs::write(stem.with_extension("bpk"), &w).unwrap();
+        let err = load_checkpoint(cfg.init(&device).unwrap(), &stem).unwrap_err();
+        assert!(matches!(err, NetError::Corrupt { .. }), "{err}");
+        assert!(err.to_string().contains("m.bpk"), "{err}");
+    }
+}

@@ -56,7 +56,9 @@ impl NetConfig {
         self.validate()?;
         let _guard = INIT.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         device.seed(self.seed);
+        RUNNING_IDS.with(|c| c.set(Some((self.seed, 0))));
         let net = self.build(device);
+        RUNNING_IDS.with(|c| c.set(None));
         struct Materialize;
         impl burn::module::ModuleVisitor for Materialize {
             fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
@@ -64,7 +66,7 @@ impl NetConfig {
             }
         }
         burn::module::Module::visit(&net, &mut Materialize);
-        Ok(net)
+        Ok(burn::module::Module::map(net, &mut SeededIds { seed: self.seed, next: 0 }))
     }
 
     fn build(&self, device: &Device) -> SogmNet {
@@ -81,6 +83,49 @@ impl NetConfig {
             future_heads: (0..p.steps).map(|_| head(c0, classes, device)).collect(),
             config: self.clone(),
         }
+    }
+}
+
+std::thread_local! {
+    /// While [`NetConfig::init`] builds a network: its seed and the next running-state index.
+    static RUNNING_IDS: std::cell::Cell<Option<(u64, u64)>> = const { std::cell::Cell::new(None) };
+}
+
+/// A batch norm whose running statistics get ids from the network's seed when built by
+/// [`NetConfig::init`] (burn draws them from the operating system's randomness, and a mapper
+/// cannot change them: see [`SeededIds`] for the parameters).
+pub(crate) fn batch_norm(channels: usize, momentum: f64, device: &Device) -> burn::nn::BatchNorm {
+    use burn::module::{ParamId, RunningState};
+    let mut bn = burn::nn::BatchNormConfig::new(channels).with_momentum(momentum).init(device);
+    RUNNING_IDS.with(|c| {
+        if let Some((seed, next)) = c.get() {
+            // another stream of ids than the parameters' (the same bijection, another seed)
+            let id = |k: u64| ParamId::from(crate::train::mix(seed ^ 0x5851_F42D_4C95_7F2D, k));
+            bn.running_mean = RunningState::with_id(id(next), bn.running_mean.value());
+            bn.running_var = RunningState::with_id(id(next + 1), bn.running_var.value());
+            c.set(Some((seed, next + 2)));
+        }
+    });
+    bn
+}
+
+/// Gives the parameters ids drawn from the network's seed, in visiting order. burn draws them
+/// from the operating system's randomness, and they are written into checkpoints and key the
+/// optimiser's state: with seeded ids, the same seed gives the same checkpoint bytes.
+struct SeededIds {
+    seed: u64,
+    next: u64,
+}
+
+impl burn::module::ModuleMapper for SeededIds {
+    fn map_float<const D: usize>(
+        &mut self,
+        mut param: burn::module::Param<Tensor<D>>,
+    ) -> burn::module::Param<Tensor<D>> {
+        // a bijection of the index for a given seed: distinct indices give distinct ids
+        param.id = burn::module::ParamId::from(crate::train::mix(self.seed, self.next + 1));
+        self.next += 1;
+        param
     }
 }
 

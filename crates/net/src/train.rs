@@ -204,8 +204,8 @@ pub fn train_step(
     }
 }
 
-/// SplitMix64 of `seed` and `k` (per-step loss RNG seed).
-fn mix(seed: u64, k: u64) -> u64 {
+/// SplitMix64 of `seed` and `k` (per-step loss RNG seed, parameter ids).
+pub(crate) fn mix(seed: u64, k: u64) -> u64 {
     let mut z = seed.wrapping_add(k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);

@@ -16,7 +16,7 @@
 //! `BatchNorm` parameters and running statistics, with burn's update rule. Bilinear
 //! upsampling (align_corners) is two products with fixed interpolation matrices.
 
-use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
+use burn::nn::{BatchNorm, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::leaky_relu;
 
@@ -221,10 +221,7 @@ pub struct ConvBn {
 
 impl ConvBn {
     fn new(i: usize, o: usize, k: usize, stride: usize, momentum: f64, device: &Device) -> Self {
-        Self {
-            conv: ConvCl::new(i, o, k, stride, device),
-            bn: BatchNormConfig::new(o).with_momentum(momentum).init(device),
-        }
+        Self { conv: ConvCl::new(i, o, k, stride, device), bn: crate::model::batch_norm(o, momentum, device) }
     }
 
     fn forward(&self, x: &Map, g: &Gathers) -> Map {
@@ -500,7 +497,7 @@ mod tests {
         let device = Device::flex().autodiff();
         let (n, c) = (50, 4);
         let x = Tensor::<2>::from_data(TensorData::new(values(n * c, 3), [n, c]), &device);
-        let ours = BatchNormConfig::new(c).with_momentum(0.3).init(&device);
+        let ours = burn::nn::BatchNormConfig::new(c).with_momentum(0.3).init(&device);
         let theirs = ours.clone();
         let a = batch_norm_rows(&ours, x.clone());
         let b = theirs.forward(x.clone());
