@@ -195,7 +195,12 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
         &|p| bar.set_position(p.done as u64),
     )?;
     bar.finish_and_clear();
-    let md = report::markdown_table(&results);
+    let mut md = report::markdown_table(&results);
+    // the network's method against every other one, paired by seed
+    if let Some(deep) = cfg.methods.iter().find(|m| m.source == foresee_nav::config::Source::DeepSogm) {
+        md.push('\n');
+        md.push_str(&report::paired_markdown(&results, *deep));
+    }
     let write = |name: &str, text: &str| {
         foresee_io::atomic::write_bytes_atomic(&a.out.join(name), text.as_bytes())
             .with_context(|| format!("writing {}", a.out.join(name).display()))
