@@ -27,17 +27,23 @@ use std::time::Instant;
 /// The record of a build in `slam_offline/<map>/` (a [`MapBuildReport`] as JSON).
 pub const BUILD_RECORD: &str = "map_build.json";
 
-/// The sessions a map was built from (`map_build.json`), empty when unknown.
-pub fn build_sessions(dataset: &Dataset, map: &str) -> Vec<String> {
+/// The sessions a map was built from (`map_build.json`); empty for a map without that record
+/// (built elsewhere). An unreadable or malformed record is an error naming the file.
+pub fn build_sessions(dataset: &Dataset, map: &str) -> Result<Vec<String>, AnnotateError> {
     let path = dataset.map_dir(map).join(BUILD_RECORD);
-    let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
-    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return Vec::new() };
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io_err(&path)(e)),
+    };
+    let v = serde_json::from_str::<serde_json::Value>(&text)
+        .map_err(|e| AnnotateError::BadMap { path: path.clone(), reason: format!("malformed build record: {e}") })?;
     let mut out: Vec<String> =
         v["refine"].as_array().into_iter().flatten().filter_map(|s| s.as_str().map(String::from)).collect();
     if let Some(m) = v["mapping"].as_str() {
         out.push(m.to_string());
     }
-    out
+    Ok(out)
 }
 
 /// What to build.

@@ -14,8 +14,43 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "foresee", version, propagate_version = true)]
 struct Cli {
+    /// More diagnostics on stderr: -v the library's notes, -vv its debugging details (e.g.
+    /// each SLAM loop closure), -vvv everything.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
     #[command(subcommand)]
     command: Command,
+}
+
+/// The sink of the libraries' `log` records: stderr, at the level `-v` chooses.
+struct StderrLog;
+
+impl log::Log for StderrLog {
+    fn enabled(&self, metadata: &log::Metadata<'_>) -> bool {
+        metadata.level() <= log::max_level()
+    }
+
+    fn log(&self, record: &log::Record<'_>) {
+        if self.enabled(record.metadata()) {
+            eprintln!("[{} {}] {}", record.level(), record.target(), record.args());
+        }
+    }
+
+    fn flush(&self) {}
+}
+
+static LOGGER: StderrLog = StderrLog;
+
+fn init_logging(verbose: u8) {
+    let level = match verbose {
+        0 => log::LevelFilter::Warn,
+        1 => log::LevelFilter::Info,
+        2 => log::LevelFilter::Debug,
+        _ => log::LevelFilter::Trace,
+    };
+    if log::set_logger(&LOGGER).is_ok() {
+        log::set_max_level(level);
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -72,6 +107,7 @@ const BROKEN_PIPE_STATUS: i32 = 141;
 fn main() {
     quiet_on_broken_pipe();
     let cli = Cli::parse();
+    init_logging(cli.verbose);
     if let Err(err) = run(cli) {
         let broken_pipe = err
             .chain()

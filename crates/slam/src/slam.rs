@@ -531,10 +531,10 @@ impl PointMap {
             .zip(&corrected)
             .map(|(a, b)| (a.translation.vector - b.translation.vector).norm())
             .fold(0.0, f64::max);
-        if std::env::var_os("FORESEE_DEBUG_LOOPS").is_some() {
+        if log::log_enabled!(log::Level::Debug) {
             let cur = self.poses[j].inverse() * self.poses[i];
             let d = cur.inverse() * edge.older_from_newer;
-            eprintln!(
+            log::debug!(
                 "loop {j} -> {i}: edge correction {:.3} m {:.3} deg, inliers {:.2}, rms {:.3}; max pose move {moved:.3} m",
                 d.translation.vector.norm(),
                 d.rotation.angle().to_degrees(),

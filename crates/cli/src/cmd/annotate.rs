@@ -179,7 +179,7 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
     cfg.validate()?;
     let map = LoadedMap::load(&dataset, a.map.as_deref(), &cfg)?;
     let sessions: Vec<String> = if a.sessions.is_empty() {
-        let used = build_sessions(&dataset, &map.name);
+        let used = build_sessions(&dataset, &map.name)?;
         dataset.sessions()?.into_iter().filter(|s| !used.contains(s)).collect()
     } else {
         a.sessions.iter().filter(|s| !s.is_empty()).cloned().collect()

@@ -35,7 +35,7 @@ pub struct DemoArgs {
     #[arg(long)]
     pub quick: bool,
     /// The network of the DeepSOGM navigation stage, a training folder (default: the shipped
-    /// `models/cpu` of the repository, evaluated beside the demo's own).
+    /// `models/cpu` of the repository in the full demo, evaluated beside the demo's own).
     #[arg(long, conflicts_with = "train_own")]
     pub weights: Option<PathBuf>,
     /// Navigate with the network the demo trains instead of the shipped one.
@@ -651,6 +651,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let root = a.out.join("data");
     // a run that finds data of an earlier one skips stages: its wall time is not the demo's
     let resumed = root.exists();
+    let _lock = super::lock_writer(&a.out)?;
     let dataset = Dataset::create(&root)?;
     let world = builtin_world("atrium")?;
     let mut sessions: Vec<(SessionKind, u64, f64)> = vec![(SessionKind::Mapping, 1, plan.mapping_s)];
@@ -772,12 +773,14 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let val = crowd_names.last().cloned().unwrap_or_default();
     let sogm_dir = a.out.join("sogm");
     sogm_stage(&dataset, &val, &checkpoint, &sogm_dir, Evaluated::Own, &plan, a.quiet)?;
-    // the network of the navigation stage: the shipped one unless told otherwise
-    let shipped = if a.train_own { None } else { a.weights.clone().or_else(shipped_weights) };
+    // the network of the navigation stage: the shipped one unless told otherwise (the quick
+    // demo has no navigation stage: it evaluates a shipped network only when given one)
+    let found = if a.quick { None } else { shipped_weights() };
+    let shipped = if a.train_own { None } else { a.weights.clone().or(found) };
     if let Some(w) = &shipped {
         println!("  and {} ({}):", Evaluated::Shipped.who(), w.display());
         sogm_stage(&dataset, &val, w, &sogm_dir, Evaluated::Shipped, &plan, a.quiet)?;
-    } else if !a.train_own {
+    } else if !a.train_own && !a.quick {
         println!("  no shipped network found (models/cpu): navigating with the demo's own");
     }
     timer.stage(8, "navigation comparison in the Atrium (NoPreds, DeepSOGM, GtSOGM)");

@@ -558,6 +558,7 @@ fn markdown(results: &[RowResult], worlds: &[String], cfg: &TrainConfig) -> Stri
 /// Runs the experiment.
 pub fn run(c: ExperimentCommand) -> Result<()> {
     let ExperimentCommand::Lifelong(a) = c;
+    let _lock = super::lock_writer(&a.out)?;
     let seeds = unique_seeds(&a.seed)?;
     let quick = a.quick;
     let mut base = TrainConfig {
