@@ -234,10 +234,11 @@ fn nav_encounters_on_a_simulated_session() {
 #[test]
 fn a_closed_pipe_ends_the_output_quietly() {
     use std::process::Stdio;
-    // `foresee … | head` whose reader has gone: writing to a pipe without a reader fails at once
-    let mut child = foresee().args(["config", "show"]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
-    drop(child.stdout.take());
-    let out = child.wait_with_output().unwrap();
+    // `foresee … | head` whose reader has gone: the read end is closed before the child starts,
+    // so its first write fails, however the threads are scheduled
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = foresee().args(["config", "show"]).stdout(Stdio::from(writer)).stderr(Stdio::piped()).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{err}");
     assert_eq!(out.status.code(), Some(141), "SIGPIPE's status, as a shell reports it");
