@@ -178,7 +178,7 @@ impl NetConfig {
     ///
     /// Result: 1,148,530 trainable parameters.
     ///
-    /// Session 3 measurement (`examples/prop_cost.rs`, quiet 2-core VM, one synthetic frame of
+    /// Measured with `examples/prop_cost.rs` (quiet 2-core VM, one synthetic frame of
     /// 17.9k points): burn's `Conv2d`/`BatchNorm` backward on the CPU backend made the
     /// propagation chain cost ≈ 96 ms per step; the 2D part now runs on rows with
     /// matrix-product convolutions ([`crate::unet`]), and forward+backward went from 4.95 s to

@@ -94,10 +94,9 @@ impl Plan {
 
 /// The full demo's training: epochs, steps per epoch, level-0 points per batch (one frame a
 /// batch, see [`train_stage`]). The network starts to find people after about 200 steps
-/// (validation AP Total goes from under 0.2 % to 4–6 %, above the Static baseline), which the
-/// 140 two-frame steps of sessions 6–8 did not reach; 300 one-frame steps take about 5 min
-/// on 2 cores (session 9: 400 steps gave hardly more, 7.0 against 6.6 % on the validation
-/// frames, for 1.5 min more).
+/// (validation AP Total goes from under 0.2 % to 4–6 %, above the Static baseline), which 140
+/// two-frame steps did not reach; 300 one-frame steps take about 5 min on 2 cores (400 steps
+/// gave hardly more, 7.0 against 6.6 % on the validation frames, for 1.5 min more).
 const DEMO_TRAIN: (usize, usize, usize) = (6, 50, 20_000);
 
 fn slam_args(
