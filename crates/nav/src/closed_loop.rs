@@ -15,7 +15,7 @@ use crate::global::{GlobalPlanner, PathProgress};
 use crate::grid::StaticRaster;
 use crate::metrics::{NavMetrics, NavSample, NavThresholds, navigation_metrics};
 use crate::observe::{Localization, ObservedFrame, obstacle_points};
-use crate::predict::{DelayLine, GtSogm, IgnoreDyn, LinSogm, NoPreds, PredictInput, Predictor, StaticChannels};
+use crate::predict::{DelayLine, GtSogm, IgnoreDyn, LinSogm, NoPreds, PredictInput, PredictionSource, StaticChannels};
 use crate::replay::{RiskThumb, RunTrace, TraceFrame};
 use foresee_core::{Iso3, PointCloud, Stamp};
 use foresee_lidar::{Bvh, FrameRequest, ScanScratch, SceneAtTime, noise_key, scan_frame};
@@ -105,7 +105,7 @@ pub fn standard_predictor(
     world: &WorldInstance,
     cfg: &NavConfig,
     record: Option<Arc<CrowdRecord>>,
-) -> Result<Box<dyn Predictor>, NavError> {
+) -> Result<Box<dyn PredictionSource>, NavError> {
     let statics = || {
         let raster = Arc::new(StaticRaster::from_world(world, cfg.prediction.geometry.cell_m));
         StaticChannels::new(cfg.prediction, raster)
@@ -279,7 +279,7 @@ fn nearest_actor(xy: [f64; 2], actors: &[ActorState]) -> f64 {
 /// Runs one tour of `setup.world.tour` with `predictor` and `localization`.
 pub fn run_navigation(
     setup: &RunSetup,
-    predictor: &mut dyn Predictor,
+    predictor: &mut dyn PredictionSource,
     localization: &mut dyn Localization,
 ) -> Result<RunOutcome, NavError> {
     let started = Instant::now();

@@ -3,43 +3,26 @@
 
 use foresee_lidar::LidarConfig;
 use foresee_plan::{PlannerConfig, TebConfig};
-use foresee_risk::{Sogm, SogmClass, SrmConfig};
+use foresee_risk::SrmConfig;
 use foresee_sim::SimConfig;
+use foresee_sogm::{Sogm, SogmClass, SogmGeometry};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
-
-/// Geometry of the SOGMs every prediction source produces.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SogmGeometry {
-    /// Cells per side. Default 95 (reference §6, `arange` grid).
-    pub cells: usize,
-    /// Cell size, m. Default 0.12 (`dl_2D`).
-    pub cell_m: f64,
-    /// Time layers. Default 40 (t = 0.1 … 4.0 s).
-    pub t_steps: usize,
-    /// Time between layers, s. Default 0.1.
-    pub dt_s: f64,
-    /// Distance from the robot to the grid corner along x and y, m. Default 5.657
-    /// (`radius_2D / √2` with radius 8 m, reference §4.1 of slam-ray-teb.md: the robot
-    /// sits 0.043 m off the centre of the 11.4 m square). The corner is snapped down to
-    /// the world's 0.12 m lattice so that rasters stay aligned from frame to frame.
-    pub corner_offset_m: f64,
-}
-
-impl Default for SogmGeometry {
-    fn default() -> Self {
-        SogmGeometry { cells: 95, cell_m: 0.12, t_steps: 40, dt_s: 0.1, corner_offset_m: 8.0 / 2f64.sqrt() }
-    }
-}
 
 /// How predictions enter the planner.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PredictionConfig {
-    /// SOGM geometry.
+    /// Geometry of the SOGMs every prediction source produces (95 cells of 0.12 m, 40
+    /// layers of 0.1 s). A network whose checkpoint has another cell size, time step or
+    /// layer count is refused when its runs start.
     pub geometry: SogmGeometry,
+    /// Distance from the robot to the SOGM window's corner along x and y, m. Default 5.657
+    /// (`radius_2D / √2` with radius 8 m, reference §4.1 of slam-ray-teb.md: the robot
+    /// sits 0.043 m off the centre of the 11.4 m square). The corner is snapped down to
+    /// the world's 0.12 m lattice so that rasters stay aligned from frame to frame.
+    pub corner_offset_m: f64,
     /// Delay between a lidar frame's stamp and the moment its SOGM reaches the planner, s.
     /// Default 0.25 (paper §VI-B "we enforce the same 250ms delay"; reference §6.8 `simu_delay`).
     pub delay_s: f64,
@@ -54,6 +37,7 @@ impl Default for PredictionConfig {
     fn default() -> Self {
         PredictionConfig {
             geometry: SogmGeometry::default(),
+            corner_offset_m: 8.0 / 2f64.sqrt(),
             delay_s: 0.25,
             actor_radius_m: 0.19,
             static_z_m: [0.2, 1.2],
@@ -380,7 +364,11 @@ mod tests {
     #[test]
     fn horizon_zeroes_only_later_dynamic_layers() {
         // network layout: layer t is at (t + 1)·0.1 s
-        let mut sogm = Sogm::zeros(foresee_core::Stamp::from_secs_f64(0.0), 40, 2, 2, 0.12, [0.0, 0.0], 0.1, 0.1);
+        let mut sogm = Sogm::zeros(
+            foresee_core::Stamp::from_secs_f64(0.0),
+            &SogmGeometry { cells: 2, cell_m: 0.12, t_steps: 40, dt_s: 0.1 },
+            [0.0, 0.0],
+        );
         sogm.data.fill(0.5);
         let before = sogm.clone();
         Method::plain(Source::GtSogm).truncate(&mut sogm);

@@ -50,6 +50,9 @@ pub enum NavError {
     /// The planner configuration is invalid.
     #[error("planner: {0}")]
     Planner(foresee_plan::PlanError),
+    /// A predictor's SOGMs do not have the navigation's geometry.
+    #[error(transparent)]
+    Geometry(#[from] foresee_sogm::SogmError),
     /// A method needs a prediction source the caller did not supply.
     #[error("method {method} needs a DeepSOGM predictor factory (none given)")]
     MissingPredictor {

@@ -15,7 +15,7 @@ use crate::error::NavError;
 use crate::global::GlobalPlanner;
 use crate::metrics::NavMetrics;
 use crate::observe::GroundTruthLocalization;
-use crate::predict::Predictor;
+use crate::predict::PredictionSource;
 use crate::replay::RunTrace;
 use foresee_sim::{World, WorldInstance, builtin_world};
 use serde::{Deserialize, Serialize};
@@ -161,7 +161,7 @@ pub struct RunContext<'a> {
 }
 
 /// Builds DeepSOGM predictors (the network plugs in here).
-pub type PredictorFactory = dyn Fn(&RunContext<'_>) -> Result<Box<dyn Predictor>, NavError> + Sync;
+pub type SourceFactory = dyn Fn(&RunContext<'_>) -> Result<Box<dyn PredictionSource>, NavError> + Sync;
 
 /// All runs of an experiment and their summaries.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -231,7 +231,7 @@ pub fn run_one(
     nav: &NavConfig,
     method: Method,
     seed: u64,
-    deep: Option<&PredictorFactory>,
+    deep: Option<&SourceFactory>,
     record_trace: bool,
 ) -> Result<(RunOutcome, Arc<WorldInstance>), NavError> {
     let instance = Arc::new(world.instantiate_with(seed, &nav.sim.flow)?);
@@ -276,7 +276,7 @@ pub fn run_experiment(
 pub fn run_experiment_with(
     cfg: &ExperimentConfig,
     dir: Option<&Path>,
-    deep: Option<&PredictorFactory>,
+    deep: Option<&SourceFactory>,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<ExperimentResults, NavError> {
     if cfg.runs == 0 || cfg.methods.is_empty() {

@@ -1,10 +1,10 @@
 //! SOGM windows on the world's 0.12 m lattice, disk rasterisation and the static raster of
 //! a world instance (its walls, doors and pillars: the permanent channel).
 
-use crate::config::SogmGeometry;
 use foresee_core::{SimCategory, Stamp};
-use foresee_risk::{Sogm, SogmClass};
 use foresee_sim::WorldInstance;
+use foresee_sogm::raster::Plane;
+use foresee_sogm::{Sogm, SogmClass, SogmGeometry};
 
 /// Where one SOGM lies: its corner on the world lattice (index `col0`, `row0` of cells of
 /// `cell_m`, so the corner is at `(col0·cell, row0·cell)`) and its size.
@@ -22,10 +22,10 @@ pub struct SogmWindow {
 
 impl SogmWindow {
     /// The window of `geometry` around the robot at `robot_xy`: corner at
-    /// `robot − corner_offset`, snapped down to the lattice.
-    pub fn around(robot_xy: [f64; 2], geometry: &SogmGeometry) -> SogmWindow {
+    /// `robot − corner_offset_m` in x and y, snapped down to the lattice.
+    pub fn around(robot_xy: [f64; 2], geometry: &SogmGeometry, corner_offset_m: f64) -> SogmWindow {
         let c = geometry.cell_m;
-        let snap = |v: f64| ((v - geometry.corner_offset_m) / c).floor() as i64;
+        let snap = |v: f64| ((v - corner_offset_m) / c).floor() as i64;
         SogmWindow {
             col0: snap(robot_xy[0]),
             row0: snap(robot_xy[1]),
@@ -44,51 +44,21 @@ impl SogmWindow {
         [self.col0 as f64 * self.cell_m(), self.row0 as f64 * self.cell_m()]
     }
 
-    /// An all-zero SOGM on this window stamped `stamp`; layer j is the prediction for
-    /// `stamp + (j + 1)·dt` (the network's convention, `t0_s = dt`).
+    /// The window as a raster plane.
+    pub fn plane(&self) -> Plane {
+        Plane { cells: self.cells, cell_m: self.cell_m(), origin_xy: self.origin_xy() }
+    }
+
+    /// An all-zero SOGM on this window stamped `stamp`, with the time layers of `geometry`;
+    /// layer j is the prediction for `stamp + (j + 1)·dt` (the network's convention).
     pub fn zeros(&self, stamp: Stamp, geometry: &SogmGeometry) -> Sogm {
-        Sogm::zeros(
-            stamp,
-            geometry.t_steps,
-            self.cells,
-            self.cells,
-            self.cell_m(),
-            self.origin_xy(),
-            geometry.dt_s,
-            geometry.dt_s,
-        )
+        let g = SogmGeometry { cells: self.cells, cell_m: self.cell_m(), ..*geometry };
+        Sogm::zeros(stamp, &g, self.origin_xy())
     }
 
     /// The cell `(row, col)` containing world `(x, y)`, if inside.
     pub fn cell_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
-        let [ox, oy] = self.origin_xy();
-        let (u, v) = ((x - ox) / self.cell_m(), (y - oy) / self.cell_m());
-        let n = self.cells as f64;
-        (u >= 0.0 && v >= 0.0 && u < n && v < n).then_some((v as usize, u as usize))
-    }
-}
-
-/// Sets to 1 every cell of `layer` (an `n × n` channel of `window`) whose centre lies
-/// within `radius_m` of `(x, y)` (`gt_sogm.py`: actors as disks on the grid).
-pub fn rasterize_disk(layer: &mut [f32], window: &SogmWindow, x: f64, y: f64, radius_m: f64) {
-    let c = window.cell_m();
-    let [ox, oy] = window.origin_xy();
-    let n = window.cells as i64;
-    let (u, v) = ((x - ox) / c - 0.5, (y - oy) / c - 0.5);
-    let k = (radius_m / c).ceil() as i64 + 1;
-    let (cu, cv) = (u.round() as i64, v.round() as i64);
-    if cu + k < 0 || cv + k < 0 || cu - k >= n || cv - k >= n {
-        return;
-    }
-    let r2 = (radius_m / c).powi(2);
-    for row in (cv - k).max(0)..(cv + k + 1).min(n) {
-        let dv = row as f64 - v;
-        for col in (cu - k).max(0)..(cu + k + 1).min(n) {
-            let du = col as f64 - u;
-            if du * du + dv * dv <= r2 {
-                layer[(row * n + col) as usize] = 1.0;
-            }
-        }
+        self.plane().cell_of(x, y)
     }
 }
 
@@ -169,33 +139,12 @@ mod tests {
     #[test]
     fn window_is_snapped_and_contains_the_robot() {
         let g = SogmGeometry::default();
-        let w = SogmWindow::around([12.31, 4.07], &g);
+        let w = SogmWindow::around([12.31, 4.07], &g, 8.0 / 2f64.sqrt());
         let [ox, oy] = w.origin_xy();
         assert!((ox / 0.12 - (ox / 0.12).round()).abs() < 1e-9);
         assert!(12.31 - ox >= 5.657 - 1e-9 && 12.31 - ox < 5.657 + 0.12);
         assert!(4.07 - oy >= 5.657 - 1e-9 && 4.07 - oy < 5.657 + 0.12);
         assert!(w.cell_of(12.31, 4.07).is_some());
         assert_eq!(w.cell_of(ox - 0.01, oy), None);
-    }
-
-    #[test]
-    fn disk_covers_the_cells_within_its_radius() {
-        let g = SogmGeometry::default();
-        let w = SogmWindow::around([0.0, 0.0], &g);
-        let mut layer = vec![0.0f32; 95 * 95];
-        rasterize_disk(&mut layer, &w, 0.0, 0.0, 0.19);
-        let on: Vec<usize> = (0..layer.len()).filter(|&i| layer[i] > 0.0).collect();
-        // Every lit cell centre is within 0.19 m and the centre cell is lit.
-        for &i in &on {
-            let (r, c) = (i / 95, i % 95);
-            let [ox, oy] = w.origin_xy();
-            let (x, y) = (ox + (c as f64 + 0.5) * 0.12, oy + (r as f64 + 0.5) * 0.12);
-            assert!(x.hypot(y) <= 0.19 + 1e-9);
-        }
-        let (r, c) = w.cell_of(0.0, 0.0).unwrap();
-        assert!(layer[r * 95 + c] > 0.0);
-        assert!((4..=16).contains(&on.len()), "{} cells", on.len());
-        // Far outside: nothing, no panic.
-        rasterize_disk(&mut layer, &w, 100.0, -100.0, 0.19);
     }
 }

@@ -22,7 +22,7 @@ pub mod predict;
 pub mod replay;
 
 pub use closed_loop::{CrowdSource, RunOutcome, RunSetup, StageTimings, run_navigation, standard_predictor};
-pub use config::{Ablation, Method, NavConfig, PredictionConfig, SogmGeometry, Source};
+pub use config::{Ablation, Method, NavConfig, PredictionConfig, Source};
 pub use crowd_record::CrowdRecord;
 pub use error::NavError;
 pub use metrics::{
@@ -30,7 +30,7 @@ pub use metrics::{
     navigation_metrics,
 };
 pub use observe::{GroundTruthLocalization, Localization};
-pub use predict::{DeepSogm, DelayLine, PredictInput, Predictor};
+pub use predict::{DeepSogm, DelayLine, PredictInput, PredictionSource};
 pub use replay::{ReplayOptions, RunTrace, render_trace_gif};
 pub mod experiment;
 pub mod plot;

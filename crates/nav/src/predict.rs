@@ -6,13 +6,15 @@
 //! permanent = the world's walls, doors and pillars rasterised; movable = the current
 //! frame's points labelled table, chair or still person with 0.2 < z < 1.2 m.
 
+use crate::NavError;
 use crate::config::PredictionConfig;
 use crate::crowd_record::CrowdRecord;
-use crate::grid::{SogmWindow, StaticRaster, copy_layer0, rasterize_disk};
+use crate::grid::{SogmWindow, StaticRaster, copy_layer0};
 use crate::observe::ObservedFrame;
 use foresee_core::{SimCategory, Stamp};
-use foresee_risk::{Sogm, SogmClass};
 use foresee_sim::ActorState;
+use foresee_sogm::raster::rasterize_disk;
+use foresee_sogm::{Frame, Predictor, Sogm, SogmClass};
 use std::collections::VecDeque;
 use std::fmt;
 use std::sync::Arc;
@@ -36,8 +38,9 @@ pub struct PredictInput<'a> {
     pub actors: &'a [ActorState],
 }
 
-/// A source of SOGMs, called once per lidar frame.
-pub trait Predictor: Send {
+/// A source of SOGMs in the closed loop, called once per lidar frame: a baseline, or a
+/// [`Predictor`] from lidar frames wrapped in [`DeepSogm`].
+pub trait PredictionSource: Send {
     /// The method name (for reports).
     fn name(&self) -> &str;
     /// The SOGM predicted from this frame, or `None` (NoPreds, or no prediction now).
@@ -65,7 +68,7 @@ impl StaticChannels {
     /// A SOGM with only the static channels filled (all layers), and its window.
     pub fn sogm(&self, input: &PredictInput<'_>) -> (Sogm, SogmWindow) {
         let g = &self.cfg.geometry;
-        let window = SogmWindow::around(input.robot_xy, g);
+        let window = SogmWindow::around(input.robot_xy, g, self.cfg.corner_offset_m);
         let mut sogm = window.zeros(Stamp::from_secs_f64(input.stamp_s), g);
         self.raster.fill_permanent(&mut sogm, &window);
         let [z0, z1] = self.cfg.static_z_m;
@@ -90,7 +93,7 @@ impl StaticChannels {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct NoPreds;
 
-impl Predictor for NoPreds {
+impl PredictionSource for NoPreds {
     fn name(&self) -> &str {
         "NoPreds"
     }
@@ -103,7 +106,7 @@ impl Predictor for NoPreds {
 #[derive(Debug, Clone)]
 pub struct IgnoreDyn(pub StaticChannels);
 
-impl Predictor for IgnoreDyn {
+impl PredictionSource for IgnoreDyn {
     fn name(&self) -> &str {
         "IgnoreDyn"
     }
@@ -117,19 +120,20 @@ impl Predictor for IgnoreDyn {
 #[derive(Debug, Clone)]
 pub struct LinSogm(pub StaticChannels);
 
-impl Predictor for LinSogm {
+impl PredictionSource for LinSogm {
     fn name(&self) -> &str {
         "LinSOGM"
     }
     fn predict(&mut self, input: &PredictInput<'_>) -> Option<Sogm> {
         let (mut sogm, window) = self.0.sogm(input);
+        let plane = window.plane();
         let r = self.0.cfg.actor_radius_m;
         for t in 0..sogm.t_steps {
             let dt = sogm.t0_s + t as f64 * sogm.dt_s;
             let layer = sogm.layer_mut(t, SogmClass::Dynamic);
             for a in input.actors {
                 let p = a.position + a.velocity * dt;
-                rasterize_disk(layer, &window, p.x, p.y, r);
+                rasterize_disk(layer, &plane, p.x, p.y, r);
             }
         }
         Some(sogm)
@@ -145,19 +149,20 @@ pub struct GtSogm {
     pub record: Arc<CrowdRecord>,
 }
 
-impl Predictor for GtSogm {
+impl PredictionSource for GtSogm {
     fn name(&self) -> &str {
         "GtSOGM"
     }
     fn predict(&mut self, input: &PredictInput<'_>) -> Option<Sogm> {
         let (mut sogm, window) = self.statics.sogm(input);
+        let plane = window.plane();
         let r = self.statics.cfg.actor_radius_m;
         for t in 0..sogm.t_steps {
             let at = input.stamp_s + sogm.t0_s + t as f64 * sogm.dt_s;
             let layer = sogm.layer_mut(t, SogmClass::Dynamic);
             for i in 0..self.record.actors() {
                 if let Some([x, y]) = self.record.position_at(i, at) {
-                    rasterize_disk(layer, &window, x, y, r);
+                    rasterize_disk(layer, &plane, x, y, r);
                 }
             }
         }
@@ -165,34 +170,81 @@ impl Predictor for GtSogm {
     }
 }
 
-/// The closure type of [`DeepSogm`].
-pub type SogmFn = dyn FnMut(&PredictInput<'_>) -> Option<Sogm> + Send;
-
-/// DeepSOGM: the network's predictions, supplied as a closure (the network plugs in here).
+/// DeepSOGM: a [`Predictor`] from lidar frames (the trained network) in the closed loop.
+///
+/// Each frame of the run (every point, in the world frame as the localization places it)
+/// goes into a buffer of the last [`Predictor::frames_needed`]; every `every`-th frame after
+/// the buffer is full, the predictor runs and the dynamic channel of its sensor-centred SOGM
+/// is resampled (bilinear) onto the navigation's world-aligned window. Both grids are 0.12 m
+/// and axis-aligned, so this is a sub-cell shift. The static channels come from the same
+/// [`StaticChannels`] as IgnoreDyn, LinSOGM and GtSOGM, so the methods differ only in how they
+/// predict the people.
 pub struct DeepSogm {
-    name: String,
-    infer: Box<SogmFn>,
+    predictor: Box<dyn Predictor>,
+    statics: StaticChannels,
+    every: usize,
+    frames: VecDeque<(Stamp, [f64; 3], Vec<[f64; 3]>)>,
+    seen: usize,
 }
 
 impl DeepSogm {
-    /// A source calling `infer` at each frame.
-    pub fn new(name: impl Into<String>, infer: Box<SogmFn>) -> DeepSogm {
-        DeepSogm { name: name.into(), infer }
+    /// A source running `predictor` every `every` frames (1: every frame). `producer` names
+    /// where the predictor comes from (a checkpoint folder) in the error returned when its
+    /// geometry is not the navigation's (`statics.config().geometry`).
+    pub fn new(
+        predictor: Box<dyn Predictor>,
+        statics: StaticChannels,
+        every: usize,
+        producer: &str,
+    ) -> Result<DeepSogm, NavError> {
+        predictor.geometry().check_matches(&statics.config().geometry, producer, "navigation config")?;
+        Ok(DeepSogm { predictor, statics, every: every.max(1), frames: VecDeque::new(), seen: 0 })
     }
 }
 
 impl fmt::Debug for DeepSogm {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("DeepSogm").field("name", &self.name).finish_non_exhaustive()
+        f.debug_struct("DeepSogm").field("predictor", &self.predictor.name()).finish_non_exhaustive()
     }
 }
 
-impl Predictor for DeepSogm {
+impl PredictionSource for DeepSogm {
     fn name(&self) -> &str {
-        &self.name
+        self.predictor.name()
     }
+
     fn predict(&mut self, input: &PredictInput<'_>) -> Option<Sogm> {
-        (self.infer)(input)
+        let f = input.frame;
+        let stamp = Stamp::from_secs_f64(input.stamp_s);
+        let pts: Vec<[f64; 3]> =
+            f.xy.iter().zip(&f.z).map(|(p, &z)| [f64::from(p[0]), f64::from(p[1]), f64::from(z)]).collect();
+        let needed = self.predictor.frames_needed();
+        self.frames.push_front((stamp, input.sensor_xyz, pts));
+        self.frames.truncate(needed);
+        self.seen += 1;
+        if self.frames.len() < needed || !(self.seen - 1).is_multiple_of(self.every) {
+            return None;
+        }
+        let frames: Vec<Frame<'_>> = self
+            .frames
+            .iter()
+            .map(|(stamp, sensor_xyz, points)| Frame { stamp: *stamp, sensor_xyz: *sensor_xyz, points })
+            .collect();
+        // A failed prediction (e.g. an empty frame) means none this frame; the planner's age
+        // limit stops the robot if they keep failing.
+        let prediction = match self.predictor.predict(&frames) {
+            Ok(p) => p,
+            Err(e) => {
+                log::debug!("{} at {:.2} s: {e}", self.predictor.name(), input.stamp_s);
+                return None;
+            }
+        };
+        let (mut sogm, _) = self.statics.sogm(input);
+        if let Err(e) = prediction.paste_into(SogmClass::Dynamic, &mut sogm) {
+            log::warn!("{} at {:.2} s: {e}", self.predictor.name(), input.stamp_s);
+            return None;
+        }
+        Some(sogm)
     }
 }
 

@@ -8,9 +8,11 @@ use foresee_nav::config::PredictionConfig;
 use foresee_nav::crowd_record::CrowdRecord;
 use foresee_nav::grid::StaticRaster;
 use foresee_nav::observe::ObservedFrame;
-use foresee_nav::predict::{DelayLine, GtSogm, IgnoreDyn, LinSogm, NoPreds, PredictInput, Predictor, StaticChannels};
-use foresee_risk::{Sogm, SogmClass};
+use foresee_nav::predict::{
+    DelayLine, GtSogm, IgnoreDyn, LinSogm, NoPreds, PredictInput, PredictionSource, StaticChannels,
+};
 use foresee_sim::{ActorState, Behaviour};
+use foresee_sogm::{Sogm, SogmClass};
 use nalgebra::{Point2, Vector2};
 use std::sync::Arc;
 

@@ -20,6 +20,7 @@ use foresee_core::Stamp;
 
 use crate::data::error::{DataError, DataResult, io_err};
 use crate::grid2d::Grid2d;
+use foresee_sogm::raster::{Plane, extrapolate};
 
 /// Radius of an actor's disk in the evaluation, metres. The original's `gt_sogm.py` draws
 /// 0.19 m disks for navigation (our `foresee-nav` keeps that), but scored against lidar
@@ -144,21 +145,11 @@ pub fn seen(grid: &Grid2d, origin: [f64; 2], plane: &[f32], xy: [f64; 2]) -> boo
 }
 
 /// Rasterises disks of [`ACTOR_RADIUS_M`] at `centres` (map frame) on the grid centred on
-/// `origin`: 1 in the cells whose centre lies in a disk, else 0 (`H·W`, row-major).
+/// `origin`: 1 in the cells whose centre lies in a disk, else 0 (`H·W`, row-major), with
+/// the closed loop's rasteriser ([`foresee_sogm::raster`]).
 pub fn disks(grid: &Grid2d, origin: [f64; 2], centres: &[[f64; 2]]) -> Vec<f32> {
-    let n = grid.size;
-    let mut out = vec![0.0; n * n];
-    let r2 = ACTOR_RADIUS_M * ACTOR_RADIUS_M;
-    for row in 0..n {
-        for col in 0..n {
-            let c = grid.cell_centre(row, col);
-            let (x, y) = (origin[0] + f64::from(c[0]), origin[1] + f64::from(c[1]));
-            if centres.iter().any(|p| (p[0] - x).powi(2) + (p[1] - y).powi(2) <= r2) {
-                out[row * n + col] = 1.0;
-            }
-        }
-    }
-    out
+    let plane = Plane::centred(grid.size, f64::from(grid.cell_m), origin);
+    foresee_sogm::raster::disks(&plane, centres, ACTOR_RADIUS_M)
 }
 
 /// LinSOGM: `[steps, H, W]` dynamic occupancy at t = k·dt, k = 1 … steps, of the moving
@@ -175,7 +166,7 @@ pub fn lin_sogm(
     (1..=steps)
         .flat_map(|k| {
             let t = k as f64 * dt_s;
-            let c: Vec<[f64; 2]> = moving.iter().map(|a| [a.xy[0] + a.v[0] * t, a.xy[1] + a.v[1] * t]).collect();
+            let c: Vec<[f64; 2]> = moving.iter().map(|a| extrapolate(a.xy, a.v, t)).collect();
             disks(grid, origin, &c)
         })
         .collect()

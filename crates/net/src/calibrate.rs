@@ -7,7 +7,7 @@
 //! horizon the planner sees no dynamic risk at all.
 //!
 //! A [`Calibration`] holds, for each future step t, the threshold τ*_t at which the dynamic
-//! channel's F_β score on held-out frames is highest (the 100 thresholds of [`crate::metrics`];
+//! channel's F_β score on held-out frames is highest (the 100 thresholds of [`foresee_sogm::metrics`];
 //! β = 1 by default, F1; β < 1 favours precision, so fewer false alarms and less waiting),
 //! and scales the step's probabilities by the gain `τ_risk / τ*_t` (clamped to 1). A cell is
 //! then risky for the SRM's fixed threshold exactly where `p > τ*_t`. Optionally the steps
@@ -254,7 +254,7 @@ impl Calibration {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::metrics::{N_THRESHOLDS, PrCounts, threshold};
+    use foresee_sogm::metrics::{N_THRESHOLDS, PrCounts, threshold};
 
     fn scores_of(counts: &[PrCounts]) -> MethodScores {
         MethodScores {

@@ -212,6 +212,20 @@ impl NetConfig {
         c
     }
 
+    /// The geometry of the network's SOGMs: `grid.size_cells` cells of `grid.cell_m`,
+    /// `propagation.steps` layers of `propagation.dt_s` (the network's grid is centred on the
+    /// sensor). The checkpoint stores these as f32; they are widened here, and
+    /// [`foresee_sogm::SogmGeometry::check_matches`] compares them with a tolerance that
+    /// accepts the widening.
+    pub fn geometry(&self) -> foresee_sogm::SogmGeometry {
+        foresee_sogm::SogmGeometry {
+            cells: self.grid.size_cells,
+            cell_m: f64::from(self.grid.cell_m),
+            t_steps: self.propagation.steps,
+            dt_s: f64::from(self.propagation.dt_s),
+        }
+    }
+
     /// The preset called `name` (one of [`PRESETS`]).
     pub fn preset(name: &str) -> Result<Self> {
         match name {

@@ -9,8 +9,8 @@ use crate::config::NetConfig;
 use crate::data::{DataConfig, DataResult, Example, SessionData, build_example};
 use crate::fast::FastNet;
 use crate::grid2d::Grid2d;
-use crate::metrics::PrCounts;
 use crate::model::SogmNet;
+use foresee_sogm::metrics::PrCounts;
 
 /// The scores of one method.
 #[derive(Clone, Debug, Serialize)]

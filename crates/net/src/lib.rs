@@ -12,9 +12,11 @@
 //! * [`data`]: sessions → examples (merging, rectification, subsampling, augmentation, SOGM
 //!   labels); [`sampler`] and [`batcher`]: frame sampling and the producer thread;
 //!   [`train`]: the training loop with checkpoints and exact resumption.
-//! * [`metrics`] and [`eval`]: SOGM AP (standard and the original variant) with the
+//! * [`eval`]: SOGM AP (standard and the original variant, [`foresee_sogm::metrics`]) with the
 //!   [`baselines`]; [`predict`]: `.npy` outputs ([`npy`]) and pictures; [`calibrate`]: the
 //!   per-step decision thresholds of the dynamic channel (`DeepSOGM_cal` in navigation).
+//! * [`predictor`]: the trained network as a [`foresee_sogm::Predictor`] (what the closed
+//!   loop's DeepSOGM runs).
 //!
 //! "ref §x" in the docs means `reference/network-annotation-sim.md` section x.
 
@@ -37,12 +39,12 @@ pub mod info;
 pub mod kernel_points;
 pub mod kpconv;
 pub mod loss;
-pub mod metrics;
 pub mod model;
 pub mod neighbors;
 pub mod npy;
 pub mod optim;
 pub mod predict;
+pub mod predictor;
 pub mod projection;
 pub mod pyramid;
 pub mod sampler;

@@ -3,8 +3,8 @@
 //! through examples and the producer.
 
 use foresee_net::data::{SogmGtConfig, SogmPoint, label_times, sogm_ground_truth};
-use foresee_net::metrics::{N_THRESHOLDS, PrCounts, average_precision_exact, threshold};
 use foresee_net::{Grid2d, NetConfig};
+use foresee_sogm::metrics::{N_THRESHOLDS, PrCounts, average_precision_exact, threshold};
 
 fn grid() -> Grid2d {
     Grid2d::from_config(&NetConfig::tiny().grid) // 16 × 16 cells of 0.12 m

@@ -8,13 +8,14 @@ use std::time::Instant;
 
 use foresee_core::Stamp;
 use foresee_risk::naive::compute_srm_naive;
-use foresee_risk::{Sogm, SogmClass, SrmComputer, SrmConfig};
+use foresee_risk::{SrmComputer, SrmConfig};
+use foresee_sogm::{Sogm, SogmClass, SogmGeometry};
 
 /// An indoor-like SOGM: a corridor's walls, a few chairs, and five walking people whose
 /// predicted occupancy spreads and fades with time (as network predictions do).
 fn scene() -> Sogm {
     let (t_steps, n) = (40, 95);
-    let mut sogm = Sogm::zeros(Stamp(0), t_steps, n, n, 0.12, [-5.7, -5.7], 0.1, 0.1);
+    let mut sogm = Sogm::zeros(Stamp(0), &SogmGeometry { cells: n, cell_m: 0.12, t_steps, dt_s: 0.1 }, [-5.7, -5.7]);
     for t in 0..t_steps {
         for i in 0..n {
             for wall in [10, 84] {

@@ -16,15 +16,15 @@ mod error;
 pub mod naive;
 mod peaks;
 mod risk_map;
-mod sogm;
 mod srm;
 
 pub use config::{SrmConfig, SrmVariant, TimePadding};
 pub use error::RiskError;
 pub use peaks::{PeakConfig, risk_peaks};
 pub use risk_map::{RiskMap, RiskSample, TimeLookup};
-pub use sogm::{SOGM_CLASSES, Sogm, SogmClass};
 pub use srm::SrmComputer;
+
+use foresee_sogm::Sogm;
 
 /// Converts a SOGM into a risk map with a one-off [`SrmComputer`].
 ///

@@ -4,7 +4,8 @@
 //! the `srm_bench` baseline only.
 
 use crate::diffuse::kernel_weight;
-use crate::{RiskMap, Sogm, SogmClass, SrmConfig, SrmVariant, TimePadding};
+use crate::{RiskMap, SrmConfig, SrmVariant, TimePadding};
+use foresee_sogm::{Sogm, SogmClass};
 
 /// The risk map of `sogm` by direct summation (same layout as [`crate::compute_srm`]).
 pub fn compute_srm_naive(sogm: &Sogm, cfg: &SrmConfig) -> RiskMap {

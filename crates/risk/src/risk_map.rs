@@ -55,7 +55,7 @@ pub enum TimeLookup {
 
 impl RiskMap {
     /// The risk map on `sogm`'s grid and times with these values (clamped to [0, 1]).
-    pub fn on_grid_of(sogm: &crate::Sogm, mut data: Vec<f32>) -> RiskMap {
+    pub fn on_grid_of(sogm: &foresee_sogm::Sogm, mut data: Vec<f32>) -> RiskMap {
         for v in &mut data {
             *v = v.clamp(0.0, 1.0);
         }

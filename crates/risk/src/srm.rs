@@ -2,7 +2,8 @@
 //! reference network-annotation-sim.md §6).
 
 use crate::diffuse::{SpatialKernel, TimeKernel, root};
-use crate::{RiskError, RiskMap, Sogm, SogmClass, SrmConfig, SrmVariant};
+use crate::{RiskError, RiskMap, SrmConfig, SrmVariant};
+use foresee_sogm::{Sogm, SogmClass};
 
 /// Converts SOGMs into risk maps, keeping its scratch buffers between frames.
 #[derive(Debug, Clone)]

@@ -3,14 +3,16 @@
 
 use foresee_core::Stamp;
 use foresee_risk::naive::compute_srm_naive;
-use foresee_risk::{Sogm, SogmClass, SrmConfig, TimePadding, compute_srm};
+use foresee_risk::{SrmConfig, TimePadding, compute_srm};
+use foresee_sogm::{Sogm, SogmClass, SogmError, SogmGeometry};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// A SOGM with a few random blobs per class plus uniform noise (values in [0, 1]).
 fn random_sogm(seed: u64, t_steps: usize, h: usize, w: usize) -> Sogm {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut sogm = Sogm::zeros(Stamp(0), t_steps, h, w, 0.12, [-1.0, 2.0], 0.1, 0.1);
+    let mut sogm =
+        Sogm::zeros_rect(Stamp(0), &SogmGeometry { cells: w, cell_m: 0.12, t_steps, dt_s: 0.1 }, [h, w], [-1.0, 2.0]);
     for v in &mut sogm.data {
         // Mostly empty, some mid values around the thresholds, a few certain cells.
         let u: f32 = rng.random();
@@ -76,7 +78,7 @@ fn original_variant_matches_direct_sums() {
 fn isolated_static_cell_gives_linear_decrease() {
     // One risky cell: R1 = δ, R2 = 1 at the cell, R4 = C^p, SRM = C = 1 - d·dl/d0 (eq. 7's
     // "linearly decreasing diffusion").
-    let mut sogm = Sogm::zeros(Stamp(0), 2, 31, 31, 0.1, [0.0, 0.0], 0.1, 0.1);
+    let mut sogm = Sogm::zeros(Stamp(0), &SogmGeometry { cells: 31, cell_m: 0.1, t_steps: 2, dt_s: 0.1 }, [0.0, 0.0]);
     let i = sogm.index(0, SogmClass::Permanent, 15, 15);
     sogm.data[i] = 0.9;
     let cfg = SrmConfig::paper();
@@ -93,7 +95,7 @@ fn isolated_static_cell_gives_linear_decrease() {
 fn normalisation_evens_out_large_and_small_areas() {
     // A 1-cell and a 5x5 risky area both peak near 1 after eq. 6 (without it the big one
     // would be far above).
-    let mut sogm = Sogm::zeros(Stamp(0), 1, 60, 60, 0.12, [0.0, 0.0], 0.1, 0.1);
+    let mut sogm = Sogm::zeros(Stamp(0), &SogmGeometry { cells: 60, cell_m: 0.12, t_steps: 1, dt_s: 0.1 }, [0.0, 0.0]);
     let small = sogm.index(0, SogmClass::Dynamic, 15, 15);
     sogm.data[small] = 1.0;
     for r in 40..45 {
@@ -111,11 +113,17 @@ fn normalisation_evens_out_large_and_small_areas() {
 
 #[test]
 fn invalid_inputs_are_typed_errors() {
-    let mut sogm = Sogm::zeros(Stamp(0), 2, 5, 5, 0.12, [0.0, 0.0], 0.1, 0.1);
+    let mut sogm = Sogm::zeros(Stamp(0), &SogmGeometry { cells: 5, cell_m: 0.12, t_steps: 2, dt_s: 0.1 }, [0.0, 0.0]);
     sogm.data[7] = f32::NAN;
-    assert!(matches!(compute_srm(&sogm, &SrmConfig::default()), Err(foresee_risk::RiskError::NonFinite { .. })));
+    assert!(matches!(
+        compute_srm(&sogm, &SrmConfig::default()),
+        Err(foresee_risk::RiskError::Sogm(SogmError::NonFinite { .. }))
+    ));
     sogm.data.pop();
-    assert!(matches!(compute_srm(&sogm, &SrmConfig::default()), Err(foresee_risk::RiskError::DataSize { .. })));
+    assert!(matches!(
+        compute_srm(&sogm, &SrmConfig::default()),
+        Err(foresee_risk::RiskError::Sogm(SogmError::DataSize { .. }))
+    ));
     let bad = SrmConfig { power: 0.0, ..SrmConfig::default() };
     assert!(matches!(foresee_risk::SrmComputer::new(bad), Err(foresee_risk::RiskError::Config { .. })));
 }

@@ -171,6 +171,9 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
         Some(SrmVariant::Original) => nav.srm = foresee_risk::SrmConfig::original(),
     }
     nav.srm.validate().context("the [srm] configuration")?;
+    if let Some(f) = &factory {
+        f.check(&nav.prediction.geometry)?;
+    }
     let cfg = ExperimentConfig {
         world,
         nav,

@@ -1,8 +1,8 @@
-//! The input tensor: a Spatiotemporal Occupancy Grid Map.
+//! The SOGM tensor on a world-aligned grid.
 
 use foresee_core::Stamp;
 
-use crate::RiskError;
+use crate::{SogmError, SogmGeometry};
 
 /// Number of SOGM class channels: permanent, movable, dynamic.
 pub const SOGM_CLASSES: usize = 3;
@@ -47,20 +47,24 @@ pub struct Sogm {
 }
 
 impl Sogm {
-    /// An all-zero SOGM with the given geometry.
-    #[allow(clippy::too_many_arguments)]
-    pub fn zeros(
-        stamp: Stamp,
-        t_steps: usize,
-        h: usize,
-        w: usize,
-        cell_m: f64,
-        origin_xy: [f64; 2],
-        dt_s: f64,
-        t0_s: f64,
-    ) -> Self {
+    /// An all-zero square SOGM of `geometry` with the corner of cell (0, 0) at `origin_xy`;
+    /// layer j is the prediction for `stamp + (j + 1)·dt` (`t0_s = dt`).
+    pub fn zeros(stamp: Stamp, geometry: &SogmGeometry, origin_xy: [f64; 2]) -> Self {
+        Self::zeros_rect(stamp, geometry, [geometry.cells, geometry.cells], origin_xy)
+    }
+
+    /// An all-zero SOGM of `h × w` cells (`[h, w]`, `geometry.cells` unused) with the cell
+    /// size and time layers of `geometry`.
+    pub fn zeros_rect(stamp: Stamp, geometry: &SogmGeometry, [h, w]: [usize; 2], origin_xy: [f64; 2]) -> Self {
+        let t_steps = geometry.t_steps;
         let data = vec![0.0; t_steps * SOGM_CLASSES * h * w];
-        Sogm { stamp, t_steps, h, w, cell_m, origin_xy, dt_s, t0_s, data }
+        let (cell_m, dt_s) = (geometry.cell_m, geometry.dt_s);
+        Sogm { stamp, t_steps, h, w, cell_m, origin_xy, dt_s, t0_s: dt_s, data }
+    }
+
+    /// The geometry of a square SOGM (`cells` is the column count of a rectangular one).
+    pub fn geometry(&self) -> SogmGeometry {
+        SogmGeometry { cells: self.w, cell_m: self.cell_m, t_steps: self.t_steps, dt_s: self.dt_s }
     }
 
     /// Flat index of `(t, class, row, col)`.
@@ -87,25 +91,24 @@ impl Sogm {
         [self.origin_xy[0] + (col as f64 + 0.5) * self.cell_m, self.origin_xy[1] + (row as f64 + 0.5) * self.cell_m]
     }
 
-    /// Checks sizes, geometry and that every value is finite (the boundary check of
-    /// ARCHITECTURE.md §7).
-    pub fn validate(&self) -> Result<(), RiskError> {
+    /// Checks sizes, geometry and that every value is finite (the check at a crate boundary).
+    pub fn validate(&self) -> Result<(), SogmError> {
         if self.t_steps == 0 || self.h == 0 || self.w == 0 {
-            return Err(RiskError::EmptyGrid { t_steps: self.t_steps, h: self.h, w: self.w });
+            return Err(SogmError::EmptyGrid { t_steps: self.t_steps, h: self.h, w: self.w });
         }
         let expected = self.t_steps * SOGM_CLASSES * self.h * self.w;
         if self.data.len() != expected {
-            return Err(RiskError::DataSize { expected, actual: self.data.len() });
+            return Err(SogmError::DataSize { expected, actual: self.data.len() });
         }
         check_geometry(self.cell_m, self.dt_s, self.origin_xy)?;
         if !self.t0_s.is_finite() {
-            return Err(RiskError::Geometry { field: "t0_s", value: self.t0_s });
+            return Err(SogmError::Geometry { field: "t0_s", value: self.t0_s });
         }
         if let Some(index) = first_non_finite(&self.data) {
             let per_t = SOGM_CLASSES * self.h * self.w;
             let t = index / per_t;
             let class = (index % per_t) / (self.h * self.w);
-            return Err(RiskError::NonFinite { index, t, class, value: self.data[index] });
+            return Err(SogmError::NonFinite { index, t, class, value: self.data[index] });
         }
         Ok(())
     }
@@ -121,17 +124,17 @@ fn first_non_finite(data: &[f32]) -> Option<usize> {
     })
 }
 
-/// Shared geometry checks for SOGMs and risk maps.
-pub(crate) fn check_geometry(cell_m: f64, dt_s: f64, origin_xy: [f64; 2]) -> Result<(), RiskError> {
+/// Geometry checks of a SOGM.
+fn check_geometry(cell_m: f64, dt_s: f64, origin_xy: [f64; 2]) -> Result<(), SogmError> {
     if !(cell_m.is_finite() && cell_m > 0.0) {
-        return Err(RiskError::Geometry { field: "cell_m", value: cell_m });
+        return Err(SogmError::Geometry { field: "cell_m", value: cell_m });
     }
     if !(dt_s.is_finite() && dt_s > 0.0) {
-        return Err(RiskError::Geometry { field: "dt_s", value: dt_s });
+        return Err(SogmError::Geometry { field: "dt_s", value: dt_s });
     }
     for (field, value) in [("origin_x", origin_xy[0]), ("origin_y", origin_xy[1])] {
         if !value.is_finite() {
-            return Err(RiskError::Geometry { field, value });
+            return Err(SogmError::Geometry { field, value });
         }
     }
     Ok(())
@@ -162,11 +165,12 @@ mod tests {
 
     #[test]
     fn validate_names_the_layer_and_class_of_a_nan() {
-        let mut s = Sogm::zeros(Stamp(0), 4, 5, 6, 0.12, [0.0, 0.0], 0.1, 0.1);
+        let mut s =
+            Sogm::zeros_rect(Stamp(0), &SogmGeometry { t_steps: 4, ..SogmGeometry::default() }, [5, 6], [0.0, 0.0]);
         let k = s.index(2, SogmClass::Movable, 3, 4);
         s.data[k] = f32::NAN;
         match s.validate() {
-            Err(RiskError::NonFinite { index, t, class, .. }) => {
+            Err(SogmError::NonFinite { index, t, class, .. }) => {
                 assert_eq!((index, t, class), (k, 2, SogmClass::Movable as usize));
             }
             other => panic!("expected NonFinite, got {other:?}"),
