@@ -21,11 +21,14 @@
 //! is missing or holds none of these is reported as "not run". `DIR/run.json` (written by the
 //! demo: mode, wall time) adds a line to the header.
 //!
-//! Both files are generated from one Markdown text; the HTML is that text converted by a
-//! small converter here, which replaces each picture line by an embedded `<figure>`.
+//! Both files are generated from one Markdown text; the HTML is that text rendered by
+//! pulldown-cmark (CommonMark with tables), each picture line becoming a `<figure>` with the
+//! picture embedded and its caption, raw HTML in the text shown as text.
 
 use anyhow::{Context, Result};
+use base64::Engine as _;
 use clap::Args;
+use pulldown_cmark::{Alignment, CowStr, Event, HeadingLevel, LinkType, Options, Parser, Tag, TagEnd};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -411,30 +414,7 @@ pub fn run(a: ReportArgs) -> Result<()> {
 }
 
 // ---------------------------------------------------------------------------------------
-// base64 (RFC 4648, standard alphabet, padded)
-
-const B64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
-/// Encodes bytes as base64 (standard alphabet, `=` padding).
-pub fn base64(bytes: &[u8]) -> String {
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [chunk[0], chunk.get(1).copied().unwrap_or(0), chunk.get(2).copied().unwrap_or(0)];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        let sextets = [(n >> 18) & 63, (n >> 12) & 63, (n >> 6) & 63, n & 63];
-        for (k, s) in sextets.iter().enumerate() {
-            if k <= chunk.len() {
-                out.push(B64[*s as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
-// ---------------------------------------------------------------------------------------
-// Markdown subset → HTML
+// Markdown → HTML (pulldown-cmark, CommonMark with tables)
 
 const CSS: &str = "body{font-family:-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;max-width:1100px;\
 margin:2em auto;padding:0 1.5em;color:#222;line-height:1.45;background:#fff}\
@@ -448,40 +428,7 @@ figure{margin:1.2em 0;display:inline-block;vertical-align:top;max-width:100%}\
 figure img{max-width:100%;border:1px solid #ccc;image-rendering:auto}\
 figcaption{font-size:.85em;color:#555;margin-top:.3em;max-width:800px}strong{color:#8b1a1a}";
 
-fn escape(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            _ => out.push(c),
-        }
-    }
-    out
-}
-
-/// Inline Markdown: `code` spans and **bold**; everything else escaped.
-fn inline(s: &str) -> String {
-    let mut out = String::new();
-    for (i, part) in s.split('`').enumerate() {
-        if i % 2 == 1 {
-            let _ = write!(out, "<code>{}</code>", escape(part));
-        } else {
-            for (j, p) in part.split("**").enumerate() {
-                if j % 2 == 1 {
-                    let _ = write!(out, "<strong>{}</strong>", escape(p));
-                } else {
-                    out.push_str(&escape(p));
-                }
-            }
-        }
-    }
-    // an odd number of backticks leaves the last span open: it was closed above anyway
-    out
-}
-
+/// A heading's anchor: its text in lower case, runs of other characters as one `-`.
 fn slug(s: &str) -> String {
     let mut out = String::new();
     for c in s.chars() {
@@ -494,142 +441,188 @@ fn slug(s: &str) -> String {
     out.trim_end_matches('-').to_string()
 }
 
-fn cells(line: &str) -> Vec<String> {
-    let t = line.trim();
-    let t = t.strip_prefix('|').unwrap_or(t);
-    let t = t.strip_suffix('|').unwrap_or(t);
-    t.split('|').map(|c| c.trim().to_string()).collect()
-}
-
-fn is_separator(line: &str) -> bool {
-    let c = cells(line);
-    !c.is_empty() && c.iter().all(|x| !x.is_empty() && x.chars().all(|ch| matches!(ch, '-' | ':' | ' ')))
-}
-
 /// A number, a percentage, a duration, `mean ± std`: right-aligned (no letters in it).
 fn looks_numeric(cell: &str) -> bool {
     let t = cell.trim_start_matches(['-', '+', '−']);
     t.chars().next().is_some_and(|c| c.is_ascii_digit()) && !t.chars().any(char::is_alphabetic)
 }
 
-fn table_html(lines: &[&str]) -> String {
-    let mut out = String::from("<table>\n");
-    let (head, rest) =
-        if lines.len() > 1 && is_separator(lines[1]) { (Some(lines[0]), &lines[2..]) } else { (None, lines) };
-    if let Some(h) = head {
-        out.push_str("<thead><tr>");
-        for c in cells(h) {
-            let _ = write!(out, "<th>{}</th>", inline(&c));
-        }
-        out.push_str("</tr></thead>\n");
-    }
-    out.push_str("<tbody>\n");
-    for l in rest.iter().filter(|l| !is_separator(l)) {
-        out.push_str("<tr>");
-        for c in cells(l) {
-            if looks_numeric(&c) {
-                let _ = write!(out, "<td class=\"num\">{}</td>", inline(&c));
-            } else {
-                let _ = write!(out, "<td>{}</td>", inline(&c));
-            }
-        }
-        out.push_str("</tr>\n");
-    }
-    out.push_str("</tbody>\n</table>\n");
-    out
+/// The picture an image source names (`img/<name>` or `<name>`).
+fn picture_of<'p>(src: &str, pictures: &'p BTreeMap<String, Picture>) -> Option<&'p Picture> {
+    pictures.get(src.strip_prefix("img/").unwrap_or(src))
 }
 
-/// `![caption](img/name)` on a line of its own.
-fn picture_line(line: &str) -> Option<(&str, &str)> {
-    let rest = line.trim().strip_prefix("![")?;
-    let (alt, rest) = rest.split_once("](")?;
-    let target = rest.strip_suffix(')')?;
-    Some((alt, target))
+fn data_uri(p: &Picture) -> String {
+    format!("data:{};base64,{}", p.mime, base64::engine::general_purpose::STANDARD.encode(&p.bytes))
+}
+
+/// Raw HTML in the Markdown is shown as text: the page holds only what the report writes.
+fn raw_html_as_text(e: Event<'_>) -> Event<'_> {
+    match e {
+        Event::Html(t) | Event::InlineHtml(t) => Event::Text(t),
+        Event::Start(Tag::HtmlBlock) => Event::Start(Tag::Paragraph),
+        Event::End(TagEnd::HtmlBlock) => Event::End(TagEnd::Paragraph),
+        e => e,
+    }
+}
+
+/// The index of the event that closes the element opened at `events[start]`.
+fn closing(events: &[Event<'_>], start: usize) -> usize {
+    let mut depth = 0usize;
+    for (i, e) in events.iter().enumerate().skip(start) {
+        match e {
+            Event::Start(_) => depth += 1,
+            Event::End(_) => {
+                depth = depth.saturating_sub(1);
+                if depth == 0 {
+                    return i;
+                }
+            }
+            _ => {}
+        }
+    }
+    events.len().saturating_sub(1)
+}
+
+/// The text of some events (text and code spans), without markup.
+fn plain_text(events: &[Event<'_>]) -> String {
+    events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Text(t) | Event::Code(t) => Some(t.as_ref()),
+            Event::SoftBreak | Event::HardBreak => Some(" "),
+            _ => None,
+        })
+        .collect()
+}
+
+/// An embedded image: `alt` are the events of its description (the alt text).
+fn image<'a>(p: &Picture, alt: &[Event<'a>], out: &mut Vec<Event<'a>>) {
+    out.push(Event::Start(Tag::Image {
+        link_type: LinkType::Inline,
+        dest_url: data_uri(p).into(),
+        title: CowStr::Borrowed(""),
+        id: CowStr::Borrowed(""),
+    }));
+    out.extend(alt.iter().cloned());
+    out.push(Event::End(TagEnd::Image));
+}
+
+/// The report's Markdown as HTML events, adapted to the page: a paragraph holding only a
+/// known picture becomes a `<figure>` (the picture as a data URI, its description as the
+/// caption), any other image is embedded when known and named as missing otherwise,
+/// headings get an `id`, body cells that look numeric get `class="num"`, and links outside
+/// the page are kept as their text followed by their address.
+fn page_events<'a>(md: &'a str, pictures: &BTreeMap<String, Picture>) -> Vec<Event<'a>> {
+    let parsed: Vec<Event<'a>> = Parser::new_ext(md, Options::ENABLE_TABLES).map(raw_html_as_text).collect();
+    let mut out = Vec::with_capacity(parsed.len());
+    let mut in_head = false;
+    // for each open link: `None` when kept, else the address to show after its text
+    let mut links: Vec<Option<String>> = Vec::new();
+    let mut i = 0;
+    while i < parsed.len() {
+        match &parsed[i] {
+            Event::Start(Tag::Paragraph) => {
+                let known = match parsed.get(i + 1) {
+                    Some(Event::Start(Tag::Image { dest_url, .. })) => picture_of(dest_url, pictures),
+                    _ => None,
+                };
+                let end = known.map(|_| closing(&parsed, i + 1));
+                if let (Some(p), Some(end)) = (known, end)
+                    && matches!(parsed.get(end + 1), Some(Event::End(TagEnd::Paragraph)))
+                {
+                    let alt = &parsed[i + 2..end];
+                    out.push(Event::Html("<figure>".into()));
+                    image(p, alt, &mut out);
+                    out.push(Event::Html("<figcaption>".into()));
+                    out.extend(
+                        alt.iter()
+                            .filter(|e| {
+                                !matches!(
+                                    e,
+                                    Event::Start(Tag::Link { .. } | Tag::Image { .. })
+                                        | Event::End(TagEnd::Link | TagEnd::Image)
+                                )
+                            })
+                            .cloned(),
+                    );
+                    out.push(Event::Html("</figcaption></figure>\n".into()));
+                    i = end + 2;
+                    continue;
+                }
+                out.push(Event::Start(Tag::Paragraph));
+            }
+            Event::Start(Tag::Image { dest_url, .. }) => {
+                let end = closing(&parsed, i);
+                match picture_of(dest_url, pictures) {
+                    Some(p) => image(p, &parsed[i + 1..end], &mut out),
+                    None => out.push(Event::Text(format!("[missing picture: {dest_url}]").into())),
+                }
+                i = end + 1;
+                continue;
+            }
+            Event::Start(Tag::Heading { level, id: None, classes, attrs }) => {
+                let text = plain_text(&parsed[i + 1..closing(&parsed, i)]);
+                out.push(Event::Start(Tag::Heading {
+                    level: *level,
+                    id: Some(slug(&text).into()),
+                    classes: classes.clone(),
+                    attrs: attrs.clone(),
+                }));
+            }
+            // the columns' alignment is left to the stylesheet (`td.num`)
+            Event::Start(Tag::Table(alignments)) => {
+                out.push(Event::Start(Tag::Table(vec![Alignment::None; alignments.len()])));
+            }
+            e @ Event::Start(Tag::TableHead) => {
+                in_head = true;
+                out.push(e.clone());
+            }
+            e @ Event::End(TagEnd::TableHead) => {
+                in_head = false;
+                out.push(e.clone());
+            }
+            Event::Start(Tag::TableCell) if !in_head => {
+                let numeric = looks_numeric(plain_text(&parsed[i + 1..closing(&parsed, i)]).trim());
+                out.push(Event::Html(if numeric { "<td class=\"num\">" } else { "<td>" }.into()));
+            }
+            Event::End(TagEnd::TableCell) if !in_head => out.push(Event::Html("</td>".into())),
+            e @ Event::Start(Tag::Link { link_type, dest_url, .. }) => {
+                if dest_url.starts_with('#') {
+                    links.push(None);
+                    out.push(e.clone());
+                } else {
+                    let autolink = matches!(link_type, LinkType::Autolink | LinkType::Email);
+                    links.push(Some(if autolink { String::new() } else { format!(" ({dest_url})") }));
+                }
+            }
+            e @ Event::End(TagEnd::Link) => match links.pop().flatten() {
+                None => out.push(e.clone()),
+                Some(address) if address.is_empty() => {}
+                Some(address) => out.push(Event::Text(address.into())),
+            },
+            e => out.push(e.clone()),
+        }
+        i += 1;
+    }
+    out
 }
 
 /// Converts the report's Markdown to a self-contained HTML page.
 fn to_html(md: &str, pictures: &BTreeMap<String, Picture>) -> String {
-    let title = md.lines().find_map(|l| l.strip_prefix("# ")).unwrap_or("report");
-    let mut out = String::new();
-    let _ = write!(
-        out,
+    let events = page_events(md, pictures);
+    let title = events
+        .iter()
+        .position(|e| matches!(e, Event::Start(Tag::Heading { level: HeadingLevel::H1, .. })))
+        .map(|i| plain_text(&events[i + 1..closing(&events, i)]))
+        .unwrap_or_else(|| "report".to_string());
+    let mut out = String::from(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
-         <title>{}</title>\n<style>{CSS}</style>\n</head>\n<body>\n",
-        escape(title)
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>",
     );
-    let lines: Vec<&str> = md.lines().collect();
-    let mut i = 0;
-    let mut para: Vec<&str> = Vec::new();
-    let flush = |para: &mut Vec<&str>, out: &mut String| {
-        if !para.is_empty() {
-            let _ = writeln!(out, "<p>{}</p>", inline(&para.join(" ")));
-            para.clear();
-        }
-    };
-    while i < lines.len() {
-        let line = lines[i];
-        let t = line.trim();
-        if t.is_empty() {
-            flush(&mut para, &mut out);
-            i += 1;
-        } else if t.starts_with("```") {
-            flush(&mut para, &mut out);
-            i += 1;
-            let mut code = String::new();
-            while i < lines.len() && !lines[i].trim().starts_with("```") {
-                code.push_str(lines[i]);
-                code.push('\n');
-                i += 1;
-            }
-            i += 1;
-            let _ = writeln!(out, "<pre><code>{}</code></pre>", escape(&code));
-        } else if t.starts_with('#') {
-            flush(&mut para, &mut out);
-            let level = t.chars().take_while(|&c| c == '#').count().min(6);
-            let text = t[level..].trim();
-            let _ = writeln!(out, "<h{level} id=\"{}\">{}</h{level}>", slug(text), inline(text));
-            i += 1;
-        } else if t.starts_with('|') {
-            flush(&mut para, &mut out);
-            let start = i;
-            while i < lines.len() && lines[i].trim().starts_with('|') {
-                i += 1;
-            }
-            out.push_str(&table_html(&lines[start..i]));
-        } else if t.starts_with("- ") || t.starts_with("* ") {
-            flush(&mut para, &mut out);
-            out.push_str("<ul>\n");
-            while i < lines.len() && (lines[i].trim().starts_with("- ") || lines[i].trim().starts_with("* ")) {
-                let _ = writeln!(out, "<li>{}</li>", inline(&lines[i].trim()[2..]));
-                i += 1;
-            }
-            out.push_str("</ul>\n");
-        } else if let Some((alt, target)) = picture_line(t) {
-            flush(&mut para, &mut out);
-            let name = target.strip_prefix("img/").unwrap_or(target);
-            match pictures.get(name) {
-                Some(p) => {
-                    let _ = writeln!(
-                        out,
-                        "<figure><img src=\"data:{};base64,{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>",
-                        p.mime,
-                        base64(&p.bytes),
-                        escape(alt),
-                        inline(alt)
-                    );
-                }
-                None => {
-                    let _ = writeln!(out, "<p>[missing picture: {}]</p>", escape(target));
-                }
-            }
-            i += 1;
-        } else {
-            para.push(t);
-            i += 1;
-        }
-    }
-    flush(&mut para, &mut out);
+    pulldown_cmark::html::push_html(&mut out, std::iter::once(Event::Text(title.into())));
+    let _ = write!(out, "</title>\n<style>{CSS}</style>\n</head>\n<body>\n");
+    pulldown_cmark::html::push_html(&mut out, events.into_iter());
     out.push_str("</body>\n</html>\n");
     out
 }
@@ -639,32 +632,110 @@ fn to_html(md: &str, pictures: &BTreeMap<String, Picture>) -> String {
 mod tests {
     use super::*;
 
-    #[test]
-    fn base64_matches_rfc4648_vectors() {
-        let cases = [
-            ("", ""),
-            ("f", "Zg=="),
-            ("fo", "Zm8="),
-            ("foo", "Zm9v"),
-            ("foob", "Zm9vYg=="),
-            ("fooba", "Zm9vYmE="),
-            ("foobar", "Zm9vYmFy"),
-        ];
-        for (raw, enc) in cases {
-            assert_eq!(base64(raw.as_bytes()), enc, "{raw}");
-        }
-        assert_eq!(base64(&[0xff, 0xfe, 0xfd]), "//79");
+    /// The text between `from` and the next `to` after it.
+    fn between<'h>(html: &'h str, from: &str, to: &str) -> &'h str {
+        let start = html.find(from).unwrap_or_else(|| panic!("no '{from}' in {html}")) + from.len();
+        let len = html[start..].find(to).unwrap_or_else(|| panic!("no '{to}' after '{from}'"));
+        &html[start..start + len]
     }
 
     #[test]
-    fn markdown_tables_headings_and_escaping() {
-        let md = "# T <1>\n\n| a | b |\n|---|---:|\n| x | 1.5 |\n\ntext **bold** `c<d>`\n- one\n- two\n";
+    fn tables_render_with_header_body_and_numeric_cells() {
+        let md = "| a | b |\n|---|---:|\n| x | 1.5 |\n| **y** | −2 ± 0.5 |\n| z | 3 m |\n";
         let html = to_html(md, &BTreeMap::new());
-        assert!(html.contains("<h1 id=\"t-1\">T &lt;1&gt;</h1>"), "{html}");
-        assert!(html.contains("<th>a</th><th>b</th>"), "{html}");
-        assert!(html.contains("<td>x</td><td class=\"num\">1.5</td>"), "{html}");
-        assert!(html.contains("<strong>bold</strong>") && html.contains("<code>c&lt;d&gt;</code>"), "{html}");
-        assert!(html.contains("<li>one</li>\n<li>two</li>"), "{html}");
+        let table = between(&html, "<table>", "</table>");
+        assert_eq!(table.matches("<tr>").count(), 4, "{table}");
+        assert_eq!(table.matches("<th>").count(), 2, "{table}");
+        assert_eq!(table.matches("<td").count(), 6, "{table}");
+        assert_eq!(table.matches("<td class=\"num\">").count(), 2, "{table}");
+        assert!(table.starts_with("<thead><tr><th>a</th><th>b</th></tr></thead><tbody>\n"), "{table}");
+        assert!(table.contains("<tr><td>x</td><td class=\"num\">1.5</td></tr>"), "{table}");
+        assert!(table.contains("<tr><td><strong>y</strong></td><td class=\"num\">−2 ± 0.5</td></tr>"), "{table}");
+        assert!(table.contains("<tr><td>z</td><td>3 m</td></tr>"), "{table}");
+        assert!(!table.contains("style="), "alignment is left to the stylesheet: {table}");
+    }
+
+    #[test]
+    fn headings_get_anchors_and_the_first_one_titles_the_page() {
+        let md = "# T <1>\n\n## 2. Map & localization\n\ntext\n\n### `code` head\n";
+        let html = to_html(md, &BTreeMap::new());
+        assert_eq!(between(&html, "<title>", "</title>"), "T &lt;1&gt;");
+        assert_eq!(
+            between(&html, "<body>\n", "</body>"),
+            "<h1 id=\"t-1\">T &lt;1&gt;</h1>\n<h2 id=\"2-map-localization\">2. Map &amp; localization</h2>\n\
+             <p>text</p>\n<h3 id=\"code-head\"><code>code</code> head</h3>\n"
+        );
+        assert_eq!(to_html("no heading\n", &BTreeMap::new()).matches("<title>report</title>").count(), 1);
+    }
+
+    #[test]
+    fn special_characters_raw_html_and_outside_links_are_text() {
+        let md = "a < b & c > \"d\" **bold** `c<d>`\n\n<script>alert(1)</script>\n\n\
+                  see [the paper](https://example.invalid/p?a=1&b=2) and <https://example.invalid>, \
+                  [here](#sec) <b>x</b>\n\n- one\n- two\n\n```\nx < y\n```\n";
+        let html = to_html(md, &BTreeMap::new());
+        let body = between(&html, "<body>\n", "</body>");
+        assert!(
+            body.contains("<p>a &lt; b &amp; c &gt; \"d\" <strong>bold</strong> <code>c&lt;d&gt;</code></p>"),
+            "{body}"
+        );
+        assert!(body.contains("<p>&lt;script&gt;alert(1)&lt;/script&gt;\n</p>"), "{body}");
+        assert!(body.contains("&lt;b&gt;x&lt;/b&gt;"), "{body}");
+        assert!(!body.contains("<script") && !body.contains("<b>"), "{body}");
+        assert!(
+            body.contains("see the paper (https://example.invalid/p?a=1&amp;b=2) and https://example.invalid, "),
+            "{body}"
+        );
+        assert_eq!(body.matches("<a ").count(), 1, "only the in-page link: {body}");
+        assert!(body.contains("<a href=\"#sec\">here</a>"), "{body}");
+        assert!(body.contains("<ul>\n<li>one</li>\n<li>two</li>\n</ul>"), "{body}");
+        assert!(body.contains("<pre><code>x &lt; y\n</code></pre>"), "{body}");
+    }
+
+    #[test]
+    fn a_picture_line_becomes_a_figure_whose_data_uri_decodes_to_the_file() {
+        let tmp = tempfile::tempdir().unwrap();
+        let nav = tmp.path().join("nav");
+        std::fs::create_dir_all(&nav).unwrap();
+        // every byte value, and a length that is not a multiple of 3 (padding)
+        let bytes: Vec<u8> = (0..=255u8).chain([0x89, b'P', b'N', b'G']).cycle().take(1001).collect();
+        std::fs::write(nav.join("comp.png"), &bytes).unwrap();
+        std::fs::write(nav.join("captions.json"), r#"{"comp.png": "Box \"plots\" <T_f> & **%C**"}"#).unwrap();
+        let paths = write_report(tmp.path()).unwrap();
+        assert_eq!((paths.sections_run, paths.sections_missing), (1, 5));
+        let html = std::fs::read_to_string(&paths.html).unwrap();
+        assert_eq!(html.matches("<figure>").count(), 1, "{html}");
+        assert_eq!(html.matches("<img ").count(), 1, "{html}");
+        assert!(!html.contains("<p><figure>"), "a figure is not inside a paragraph");
+        let figure = between(&html, "<figure>", "</figure>");
+        let payload = between(figure, "src=\"data:image/png;base64,", "\"");
+        assert_eq!(payload.len(), 1001usize.div_ceil(3) * 4);
+        assert_eq!(base64::engine::general_purpose::STANDARD.decode(payload).unwrap(), bytes);
+        assert_eq!(between(figure, "alt=\"", "\""), "Box &quot;plots&quot; &lt;T_f&gt; &amp; %C");
+        assert_eq!(
+            between(figure, "<figcaption>", "</figcaption>"),
+            "Box \"plots\" &lt;T_f&gt; &amp; <strong>%C</strong>"
+        );
+        // the Markdown names the copy under img/, byte for byte the same
+        let md = std::fs::read_to_string(&paths.markdown).unwrap();
+        assert!(md.contains("![Box \"plots\" <T_f> & **%C**](img/nav-comp.png)\n"), "{md}");
+        assert_eq!(std::fs::read(tmp.path().join("report/img/nav-comp.png")).unwrap(), bytes);
+    }
+
+    #[test]
+    fn a_missing_picture_is_named_not_embedded() {
+        let mut pictures = BTreeMap::new();
+        pictures.insert("a.gif".to_string(), Picture { bytes: b"GIF89a".to_vec(), mime: "image/gif" });
+        let md = "![gone](img/none.png)\n\n![](img/)\n\ntext ![x](img/also.png) and ![y](img/a.gif) inline\n\n\
+                  ![outside](https://example.invalid/p.png)\n";
+        let html = to_html(md, &pictures);
+        let body = between(&html, "<body>\n", "</body>");
+        assert!(body.contains("<p>[missing picture: img/none.png]</p>"), "{body}");
+        assert!(body.contains("<p>[missing picture: img/]</p>"), "{body}");
+        assert!(body.contains("<p>[missing picture: https://example.invalid/p.png]</p>"), "{body}");
+        assert!(body.contains("<p>text [missing picture: img/also.png] and <img src=\"data:image/gif;base64,R0lGODlh\" alt=\"y\" /> inline</p>"), "{body}");
+        assert_eq!(body.matches("<img ").count(), 1, "{body}");
+        assert!(!body.contains("<figure>"), "{body}");
     }
 
     #[test]
