@@ -6,6 +6,7 @@
 //!   seconds with an `_s` suffix;
 //! - angles are radians.
 
+pub mod bench;
 pub mod cloud;
 pub mod label;
 pub mod pose;

@@ -31,8 +31,7 @@ fn main() {
         pyr.num_points(),
         rayon::current_num_threads()
     );
-    for (name, mut v) in rows {
-        v.sort_by(f64::total_cmp);
-        println!("  {name:<14} {:8.2}", v[v.len() / 2]);
+    for (name, v) in rows {
+        println!("  {name:<14} {:8.2}", foresee_core::bench::median(&v));
     }
 }

@@ -14,22 +14,8 @@ use foresee_net::neighbors::CellGrid;
 use foresee_net::synthetic::Scene;
 use foresee_net::{InputPyramid, NetConfig};
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
-    let _ = f(); // warm-up
-    median(
-        (0..reps)
-            .map(|_| {
-                let t = Instant::now();
-                let _ = f();
-                t.elapsed().as_secs_f64() * 1e3
-            })
-            .collect(),
-    )
+fn time<T>(reps: usize, f: impl FnMut() -> T) -> f64 {
+    foresee_core::bench::median_ms(reps, f)
 }
 
 fn bench_model(name: &str, batch: usize, reps: usize) {

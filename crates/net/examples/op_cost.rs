@@ -5,8 +5,6 @@
 //!
 //! `cargo run --release -p foresee-net --example op_cost`
 
-use std::time::Instant;
-
 use burn::nn::conv::Conv2dConfig;
 use burn::nn::{BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
@@ -14,17 +12,8 @@ use burn::tensor::Distribution;
 use burn::tensor::activation::leaky_relu;
 use foresee_net::unet::{ConvCl, Gathers, Map, Resnet2d, batch_norm_rows};
 
-fn time(reps: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let mut v: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+fn time(reps: usize, f: impl FnMut()) -> f64 {
+    foresee_core::bench::median_ms(reps, f)
 }
 
 fn main() {

@@ -3,23 +3,12 @@
 //!
 //! `cargo run --release -p foresee-net --example prop_cost`
 
-use std::time::Instant;
-
 use burn::prelude::*;
 use foresee_net::synthetic::Scene;
 use foresee_net::{InputPyramid, NetConfig};
 
-fn time(reps: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let mut v: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+fn time(reps: usize, f: impl FnMut()) -> f64 {
+    foresee_core::bench::median_ms(reps, f)
 }
 
 fn run(label: &str, config: &NetConfig, batch: usize) {

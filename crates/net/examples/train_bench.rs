@@ -14,6 +14,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use foresee_core::bench::median;
 use foresee_net::batcher::{BatchLimits, Producer};
 use foresee_net::data::RootIndex;
 use foresee_net::grid2d::Grid2d;
@@ -107,12 +108,6 @@ fn run(path: Path, cfg: &TrainConfig, batches: &[Owned]) -> (Vec<f64>, Vec<f32>)
         losses.push(v.total);
     }
     (secs, losses)
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    s[s.len() / 2]
 }
 
 fn main() {

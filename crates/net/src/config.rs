@@ -258,7 +258,7 @@ impl NetConfig {
         if b.num_kernel_points < 2 {
             return bad("backbone.num_kernel_points", "needs the centre point and at least one more");
         }
-        if b.num_kernel_points > crate::fast::MAX_KERNEL_POINTS {
+        if b.num_kernel_points > crate::kernel_points::MAX_KERNEL_POINTS {
             return bad("backbone.num_kernel_points", "at most 64 (the host inference engine's limit)");
         }
         let positive = [

@@ -31,8 +31,8 @@ use crate::pyramid::InputPyramid;
 use crate::subsample::Cloud;
 use crate::unet::{ConvBn, Resnet2d, interpolation_matrix};
 
-/// Named stage times, milliseconds, in order.
-pub type Stages = Vec<(&'static str, f64)>;
+pub use crate::kernel_points::MAX_KERNEL_POINTS;
+pub use crate::model::Stages;
 
 /// Rows per parallel task.
 pub const ROWS: usize = 512;
@@ -456,9 +456,6 @@ fn at_b_kernel<const O: usize, const IB: usize, const FMA: bool>(a: &[f32], i: u
         i0 += ib;
     }
 }
-
-/// Most kernel points per KPConv (the paper uses 15; `NetConfig::validate` enforces it).
-pub const MAX_KERNEL_POINTS: usize = 64;
 
 /// The kernel points of one KPConv by axis, in groups of 8 lanes (padding far away: no
 /// influence), and the inverse of the influence extent.

@@ -7,6 +7,10 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// Most kernel points per KPConv (the paper uses 15; `NetConfig::validate` enforces it, and
+/// the host engines size their per-point buffers with it).
+pub const MAX_KERNEL_POINTS: usize = 64;
+
 /// A kernel-point disposition: positions relative to the kernel centre.
 pub type KernelPoints = Vec<[f32; 3]>;
 

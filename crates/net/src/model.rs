@@ -11,6 +11,9 @@ use crate::projection::{SlotPools, project_to_grid};
 use crate::pyramid::InputPyramid;
 use crate::unet::{Gathers, Map, PropagationBlock, Unet, head};
 
+/// Named stage times of a profiled pass, milliseconds, in order.
+pub type Stages = Vec<(&'static str, f64)>;
+
 /// The network. Build it with [`NetConfig::init`].
 #[derive(Module, Debug)]
 pub struct SogmNet {
@@ -144,7 +147,7 @@ impl SogmNet {
     /// [`forward`](Self::forward) with the wall time of each stage (ms, in order: input,
     /// backbone, projection, 2D gathers, U-Net, init/merged heads, propagation): each stage's
     /// output is read back before the clock stops, so the times add up to the forward pass.
-    pub fn forward_profiled(&self, inputs: &InputPyramid) -> Result<(SogmOutput, crate::fast::Stages)> {
+    pub fn forward_profiled(&self, inputs: &InputPyramid) -> Result<(SogmOutput, Stages)> {
         let mut stages = Vec::new();
         let mut t = std::time::Instant::now();
         let out = self.forward_staged(inputs, &mut |name, x| {

@@ -49,11 +49,6 @@ fn blob(sogm: &mut Sogm, t: usize, class: SogmClass, (r0, c0): (f64, f64), radiu
     }
 }
 
-fn median_ms(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 fn main() {
     let sogm = scene();
     let risky: usize =
@@ -74,7 +69,7 @@ fn main() {
         let naive_ms = t0.elapsed().as_secs_f64() * 1e3;
         let fast_map = computer.compute(&sogm).unwrap();
         let max_err = fast_map.data.iter().zip(&naive.data).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
-        let fast_ms = median_ms(fast);
+        let fast_ms = foresee_core::bench::median(&fast);
         println!(
             "{name:>8}: fast {fast_ms:7.2} ms (median of 50) | direct convolution {naive_ms:8.1} ms | speed-up x{:.0} | max |diff| {max_err:.1e}",
             naive_ms / fast_ms

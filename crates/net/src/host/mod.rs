@@ -105,7 +105,7 @@ impl HostNet {
         input: &StepInput<'_>,
         cfg: &LossConfig,
         rng: &mut impl Rng,
-    ) -> Result<(LossValues, crate::fast::Stages)> {
+    ) -> Result<(LossValues, crate::model::Stages)> {
         let mut stages = Vec::new();
         let mut t = std::time::Instant::now();
         let v = self.step_staged(input, cfg, rng, &mut |name| {
