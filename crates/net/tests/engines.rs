@@ -71,28 +71,36 @@ fn distance(a: &[f32], b: &[f32]) -> f32 {
     mean(&windows)
 }
 
-/// "Within noise": the host engine's curve is no farther from burn's than burn's own curve
-/// with other random negatives (another seed of the propagation loss's sampling) is: the
-/// trajectories part after a few dozen steps in either case, the problem being
-/// ill-conditioned in float32 (see the host engine's gradient tests).
+/// "Within noise": the two engines' curves are no farther apart than each engine's own curve
+/// is from itself with other random negatives (another seed of the propagation loss's
+/// sampling). The problem is ill-conditioned in float32: the host engine's gradients agree
+/// with burn's to about 1e-3 (the gradient tests' bound), its second loss differs from
+/// burn's by 7e-4 and its fifth by 12 % on the `tiny` preset, while burn's curve with other
+/// negatives is identical for nine steps and parts only after. One such distance is a noisy
+/// number (0.05 to 0.15 here), so the bound is twice the larger of the two engines' seed
+/// spreads. An engine that learned differently (another learning rate, a missing gradient)
+/// moves both of its curves away from the other engine's together and fails it.
 #[test]
 fn first_200_steps_agree() {
     let cfg = TrainConfig { net: NetConfig::tiny(), ..TrainConfig::default() };
     let data = batches(&cfg);
     let burn = losses(Engine::Burn, &cfg, &data, 200, 0);
     let host = losses(Engine::Host, &cfg, &data, 200, 0);
-    let other = losses(Engine::Burn, &cfg, &data, 200, 1);
+    let burn_other = losses(Engine::Burn, &cfg, &data, 200, 1);
+    let host_other = losses(Engine::Host, &cfg, &data, 200, 1);
     // the same weights and batch: the same first loss
     assert!((burn[0] - host[0]).abs() <= 1e-4 * burn[0], "{} vs {}", burn[0], host[0]);
-    // all three train (the last steps well below the first)
-    for l in [&burn, &host, &other] {
+    // all four train (the last steps well below the first)
+    for l in [&burn, &host, &burn_other, &host_other] {
         assert!(mean(&l[150..]) < 0.5 * mean(&l[..10]), "{:?}", &l[..10]);
     }
-    let (d_host, d_seed) = (distance(&host, &burn), distance(&other, &burn));
+    let across = distance(&host, &burn).max(distance(&host_other, &burn_other));
+    let spread = distance(&burn_other, &burn).max(distance(&host_other, &host));
     eprintln!(
-        "mean relative distance to burn's curve over windows of 25 steps: host {d_host:.3}, burn with other negatives {d_seed:.3}"
+        "mean relative distance between loss curves over windows of 25 steps: across engines {across:.3}, \
+         within an engine with other negatives {spread:.3}"
     );
-    assert!(d_host <= 1.5 * d_seed + 0.02, "host {d_host:.3} against the seed spread {d_seed:.3}");
+    assert!(across <= 2.0 * spread + 0.02, "across engines {across:.3} against the seed spread {spread:.3}");
 }
 
 /// The host engine's resident training state (weights, velocities, running statistics and
