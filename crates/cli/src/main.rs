@@ -87,7 +87,8 @@ enum Command {
     /// Navigation experiments in the simulator, replays and encounter metrics.
     #[command(subcommand)]
     Nav(cmd::nav::NavCommand),
-    /// Export a session for 3D viewers (PLY: labelled points, trajectory, SOGM in space-time).
+    /// Export a session for 3D viewers (PLY: labelled points, trajectory, SOGM in space-time) or
+    /// for Foxglove and Rerun (MCAP, over time).
     #[command(subcommand)]
     Export(cmd::export::ExportCommand),
     /// The paper's studies that train several networks (lifelong learning, Table IV).

@@ -72,3 +72,17 @@ fn map_build_then_annotate_with_eval() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("skipped") && text.contains("FAILED") && text.contains("no session named 'nope'"), "{text}");
 }
+
+#[test]
+fn annotate_without_a_map_says_where_it_looked_and_how_to_build_one() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("runs")).unwrap();
+    let root = dir.path().to_str().unwrap();
+    let out = foresee(&["annotate", root, "--quiet"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let looked = dir.path().join("slam_offline").join("");
+    assert!(err.contains(&format!("no map found under {}", looked.display())), "{err}");
+    assert!(err.contains(&format!("foresee map build {root} --mapping <session>")), "{err}");
+    assert!(!err.contains("<map name>") && !err.contains("<give --map>"), "{err}");
+}

@@ -261,3 +261,186 @@ fn a_second_writer_is_refused_naming_the_first() {
     assert!(!root.join("runs").exists() || std::fs::read_dir(root.join("runs")).unwrap().next().is_none());
     drop(held);
 }
+
+/// Records a 0.2 s mapping session (2 frames) into `root`; returns its name.
+fn record_tiny(root: &std::path::Path) -> &'static str {
+    let name = "2022-05-05_05-05-05";
+    let out = foresee()
+        .args(["sim", "record", "--world", "hall", "--kind", "mapping", "--duration", "0.2", "--quiet", "--name", name])
+        .arg("--out")
+        .arg(root)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    name
+}
+
+fn stderr_of(out: &std::process::Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn export_names_the_path_it_cannot_write_and_leaves_no_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("data");
+    let session = record_tiny(&root);
+    // a file name the file system refuses, in a folder the export has to create
+    let made = dir.path().join("made");
+    let target = made.join(format!("{}.ply", "x".repeat(300)));
+    let out = foresee().args(["export", "ply"]).arg(&root).arg(session).arg("--out").arg(&target).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr_of(&out);
+    assert!(err.contains(&*target.to_string_lossy()), "the path is named: {err}");
+    assert_eq!(err.matches("(os error").count(), 1, "the cause is named once: {err}");
+    assert!(!made.exists(), "a failed export leaves no folder behind");
+    // a read-only folder (root may write anyway: then there is nothing to check)
+    let ro = dir.path().join("ro");
+    std::fs::create_dir(&ro).unwrap();
+    let mut perm = std::fs::metadata(&ro).unwrap().permissions();
+    perm.set_readonly(true);
+    std::fs::set_permissions(&ro, perm.clone()).unwrap();
+    if std::fs::write(ro.join("probe"), b"").is_err() {
+        let out = foresee()
+            .args(["export", "ply"])
+            .arg(&root)
+            .arg(session)
+            .arg("--out")
+            .arg(ro.join("s.ply"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let err = stderr_of(&out);
+        assert!(err.contains(&*ro.join("s.ply").to_string_lossy()) && err.contains("ermission denied"), "{err}");
+        assert_eq!(err.matches("(os error").count(), 1, "{err}");
+    }
+    #[allow(clippy::permissions_set_readonly_false)]
+    perm.set_readonly(false);
+    std::fs::set_permissions(&ro, perm).unwrap();
+    // the export itself works
+    let ok = dir.path().join("ok/s.ply");
+    let out = foresee().args(["export", "ply"]).arg(&root).arg(session).arg("--out").arg(&ok).output().unwrap();
+    assert!(out.status.success(), "{}", stderr_of(&out));
+    assert!(std::fs::read(&ok).unwrap().starts_with(b"ply\n"));
+}
+
+#[test]
+fn failed_recordings_leave_no_folder_and_name_their_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("new/data");
+    let record = |args: &[&str]| {
+        foresee().args(["sim", "record", "--quiet"]).args(args).arg("--out").arg(&out_dir).output().unwrap()
+    };
+    let out = record(&["--duration", "1e12"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr_of(&out);
+    assert!(err.contains("--duration") && err.contains("86400 s") && err.contains("PB on disk"), "{err}");
+    assert!(!dir.path().join("new").exists(), "{err}");
+    let out = record(&["--density", "5"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!dir.path().join("new").exists(), "{}", stderr_of(&out));
+    let out = record(&["--world", "random:x"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!dir.path().join("new").exists(), "{}", stderr_of(&out));
+    // an output that cannot be a folder: the cause once, with the path
+    let file = dir.path().join("a file");
+    std::fs::write(&file, b"").unwrap();
+    let out = foresee().args(["sim", "record", "--quiet", "--out"]).arg(file.join("data")).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr_of(&out);
+    assert!(err.contains("a file/data"), "{err}");
+    assert_eq!(err.matches("(os error").count(), 1, "{err}");
+}
+
+#[test]
+fn dataset_stats_and_check_name_damaged_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("data");
+    let session = record_tiny(&root);
+    let out = foresee().args(["dataset", "check", "--quiet"]).arg(&root).output().unwrap();
+    assert!(out.status.success(), "{}", stderr_of(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("PLY files of 1 sessions parse"));
+    let frames = root.join("runs").join(session).join("velodyne_frames");
+    let mut names: Vec<_> = std::fs::read_dir(&frames).unwrap().map(|e| e.unwrap().path()).collect();
+    names.sort();
+    let bytes = std::fs::read(&names[0]).unwrap();
+    std::fs::write(&names[0], &bytes[..bytes.len() - 100]).unwrap();
+    let out = foresee().args(["dataset", "stats"]).arg(&root).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr_of(&out);
+    assert!(err.contains(&*names[0].to_string_lossy()) && err.contains("truncated"), "{err}");
+    assert!(err.contains("1 of 6 PLY files") && err.contains("foresee dataset check"), "{err}");
+    // a file whose size is right but whose text is not: only the full check finds it
+    let pose = root.join("runs").join(session).join("loc_pose.ply");
+    std::fs::write(&pose, "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\nnope\n").unwrap();
+    let out = foresee().args(["dataset", "check", "--quiet"]).arg(&root).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr_of(&out);
+    assert!(err.contains(&*names[0].to_string_lossy()) && err.contains("loc_pose.ply"), "{err}");
+    assert!(err.contains("'nope'") && err.contains("2 of 6 PLY files"), "{err}");
+}
+
+#[test]
+fn zero_counts_densities_and_spans_are_refused_before_any_work() {
+    for args in [
+        &["sim", "render", "root", "s", "--size", "0"][..],
+        &["sim", "render", "root", "s", "--every", "0"],
+        &["predict", "root", "s", "--checkpoint", "c", "--px-per-cell", "0"],
+        &["eval", "sogm", "root", "--every", "0"],
+        &["export", "ply", "root", "s", "--every", "0"],
+    ] {
+        let out = foresee().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?} accepted");
+        let err = stderr_of(&out);
+        assert!(err.contains("must be at least 1"), "{args:?}: {err}");
+    }
+    let out = foresee().args(["nav", "experiment", "--density", "5", "--out", "nowhere"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr_of(&out).contains("must be in [0, 2] people per m²"), "{}", stderr_of(&out));
+    for args in [
+        &["predict", "root", "s", "--checkpoint", "c", "--from", "10", "--to", "2"][..],
+        &["export", "ply", "root", "s", "--from", "10", "--to", "2"],
+    ] {
+        let out = foresee().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        assert!(stderr_of(&out).contains("--from 10 is after --to 2"), "{args:?}: {}", stderr_of(&out));
+    }
+}
+
+/// `export mcap` with the shipped network: every topic, the prediction count that
+/// `--sogm-every` gives, and a file the `mcap` reader accepts (`foresee_export`'s tests check
+/// the messages' numbers).
+#[test]
+fn export_mcap_writes_every_topic_with_the_shipped_network() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("data");
+    let name = "2022-06-06_06-06-06";
+    let rec = foresee()
+        .args(["sim", "record", "--world", "atrium", "--kind", "crowd", "--duration", "0.6", "--quiet", "--name", name])
+        .arg("--out")
+        .arg(&root)
+        .output()
+        .unwrap();
+    assert!(rec.status.success(), "{}", stderr_of(&rec));
+    let weights = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/cpu");
+    let out = dir.path().join("s.mcap");
+    let run = foresee()
+        .args(["export", "mcap"])
+        .arg(&root)
+        .arg(name)
+        .args(["--sogm-every", "2", "--quiet", "--checkpoint"])
+        .arg(&weights)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", stderr_of(&run));
+    let text = String::from_utf8_lossy(&run.stdout);
+    assert!(text.contains("6 frames"), "{text}");
+    // frames 0, 2, 4 are chosen; the network needs three, so 2 and 4 are predicted
+    for (topic, n) in [("/tf", 7), ("/lidar/points", 6), ("/people", 6), ("/sogm/dynamic", 2)] {
+        let line = text.lines().find(|l| l.trim_start().starts_with(topic)).unwrap_or_else(|| panic!("{text}"));
+        assert!(line.trim_end().ends_with(&format!("{n} messages")), "{line}");
+    }
+    let bytes = std::fs::read(&out).unwrap();
+    assert_eq!(mcap::MessageStream::new(&bytes).unwrap().count(), 7 + 6 + 6 + 2);
+}

@@ -22,6 +22,37 @@ impl Drop for TempGuard {
     }
 }
 
+/// Removes, unless disarmed, the folders a write created (deepest first, each only while
+/// it is empty), so that a failed write leaves no empty folder behind.
+struct CreatedDirs {
+    dirs: Vec<PathBuf>,
+}
+
+impl CreatedDirs {
+    /// Creates `dir` and its missing ancestors, remembering those it created.
+    fn create(dir: &Path) -> io::Result<CreatedDirs> {
+        let mut missing = Vec::new();
+        let mut d = Some(dir);
+        while let Some(p) = d.filter(|p| !p.as_os_str().is_empty() && !p.exists()) {
+            missing.push(p.to_path_buf());
+            d = p.parent();
+        }
+        let guard = CreatedDirs { dirs: missing };
+        fs::create_dir_all(dir)?;
+        Ok(guard)
+    }
+}
+
+impl Drop for CreatedDirs {
+    fn drop(&mut self) {
+        for d in self.dirs.drain(..) {
+            if fs::remove_dir(&d).is_err() {
+                break;
+            }
+        }
+    }
+}
+
 /// The temporary name used for `path`: `<name>.tmp-<pid>-<n>` in the same directory
 /// (same file system, so the final `rename` is atomic). The sequence number `n` keeps two
 /// threads of one process that write the same file from sharing a temporary file.
@@ -36,7 +67,8 @@ pub fn temp_path(path: &Path) -> PathBuf {
 /// is then flushed and renamed to `path`. The parent folder is created when missing.
 ///
 /// On any error (from `write`, the flush or the rename), or a panic in `write`, the
-/// temporary file is removed and an existing file at `path` is left untouched. The data is
+/// temporary file is removed, an existing file at `path` is left untouched, and the folders
+/// this call created are removed again. The data is
 /// not `fsync`ed: the rename is atomic for other processes, not durable across a power cut.
 pub fn write_atomic<F>(path: &Path, write: F) -> io::Result<()>
 where
@@ -45,9 +77,10 @@ where
     if path.file_name().is_none() {
         return Err(io::Error::new(io::ErrorKind::InvalidInput, "the path has no file name"));
     }
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        fs::create_dir_all(parent)?;
-    }
+    let mut dirs = match path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        Some(parent) => CreatedDirs::create(parent)?,
+        None => CreatedDirs { dirs: Vec::new() },
+    };
     let tmp = temp_path(path);
     let file = File::create(&tmp)?;
     let mut guard = TempGuard { path: Some(tmp.clone()) };
@@ -57,6 +90,7 @@ where
     drop(writer);
     fs::rename(&tmp, path)?;
     guard.path = None;
+    dirs.dirs.clear();
     Ok(())
 }
 
@@ -91,5 +125,24 @@ mod tests {
         assert_eq!(fs::read(dir.path().join("new/dir/b.txt")).unwrap(), b"b");
         // A parent that is a file cannot be created.
         assert!(write_atomic(&path.join("b.txt"), |_| Ok(())).is_err());
+    }
+
+    #[test]
+    fn a_failed_write_removes_the_folders_it_created() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("new/deeper/c.txt");
+        assert!(write_atomic(&path, |_| Err(io::Error::other("disk full"))).is_err());
+        assert!(!dir.path().join("new").exists(), "the folders created for the write must go");
+        let panicked = std::panic::catch_unwind(|| write_atomic(&path, |_| panic!("writer panics")));
+        assert!(panicked.is_err());
+        assert!(!dir.path().join("new").exists());
+        // a folder that was there before stays, also when a failed write leaves it empty
+        fs::create_dir(dir.path().join("kept")).unwrap();
+        assert!(write_atomic(&dir.path().join("kept/sub/d.txt"), |_| Err(io::Error::other("no"))).is_err());
+        assert!(dir.path().join("kept").is_dir() && !dir.path().join("kept/sub").exists());
+        // a name too long for the file system fails after the folder exists
+        let long = dir.path().join("made").join(format!("{}.txt", "x".repeat(300)));
+        assert!(write_bytes_atomic(&long, b"x").is_err());
+        assert!(!dir.path().join("made").exists());
     }
 }

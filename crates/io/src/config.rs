@@ -10,12 +10,13 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     /// The file cannot be read.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The error.
-        source: std::io::Error,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
     /// The TOML is invalid or does not match the configuration (unknown field, wrong type…).
     #[error("{path}: {message}")]
@@ -37,7 +38,7 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, Con
 
 /// Loads a configuration file.
 pub fn load_toml<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|cause| ConfigError::Io { path: path.to_path_buf(), cause })?;
     parse_toml(&text, path)
 }
 
@@ -50,7 +51,7 @@ pub fn to_toml_string<T: Serialize>(config: &T) -> Result<String, ConfigError> {
 pub fn save_toml<T: Serialize>(path: &Path, config: &T) -> Result<(), ConfigError> {
     let text = to_toml_string(config)?;
     crate::atomic::write_bytes_atomic(path, text.as_bytes())
-        .map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })
+        .map_err(|cause| ConfigError::Io { path: path.to_path_buf(), cause })
 }
 
 #[cfg(test)]

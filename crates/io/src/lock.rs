@@ -25,12 +25,13 @@ pub enum LockError {
         holder: String,
     },
     /// The lock file could not be created or locked.
-    #[error("cannot lock {path}: {source}")]
+    #[error("cannot lock {path}: {cause}")]
     Io {
         /// The lock file.
         path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
 }
 
@@ -46,7 +47,7 @@ impl WriterLock {
     /// writer, e.g. the command line), or refuses with [`LockError::Held`] naming the holder.
     pub fn acquire(dir: &Path, what: &str) -> Result<WriterLock, LockError> {
         let path = dir.join(LOCK_FILE);
-        let io = |source| LockError::Io { path: path.clone(), source };
+        let io = |cause| LockError::Io { path: path.clone(), cause };
         std::fs::create_dir_all(dir).map_err(io)?;
         let mut file =
             OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;

@@ -4,7 +4,7 @@
 use crate::store::{Dataset, Session, StoreError};
 use foresee_core::{Label, SimCategory};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Where the per-point labels used for DynF/DynP came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -142,8 +142,8 @@ pub fn read_splits(dataset: &Dataset) -> Result<Option<Splits>, StatsError> {
     Ok(Some(crate::config::load_toml(&path)?))
 }
 
-/// Computes the statistics of one session. Reads only PLY headers for counts and the
-/// label column for DynF/DynP.
+/// Computes the statistics of one session. Reads only PLY headers for counts (checking each
+/// binary frame's size against its header) and the label column for DynF/DynP.
 pub fn session_stats(session: &Session, splits: Option<&Splits>) -> Result<SessionStats, StatsError> {
     let frames = session.frames()?;
     let duration_s = match (frames.first(), frames.last()) {
@@ -218,8 +218,86 @@ pub fn dataset_stats(dataset: &Dataset) -> Result<Vec<SessionStats>, StatsError>
 }
 
 fn vertex_count(path: &Path) -> Result<usize, StatsError> {
-    let header = crate::ply::read_header(path)?;
+    let header = crate::ply::read_header_checked(path)?;
     Ok(header.element("vertex").map_or(0, |e| e.count as usize))
+}
+
+/// How thoroughly [`check_files`] reads each file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FileCheck {
+    /// The header, and the file's size against it for binary files
+    /// ([`crate::ply::read_header_checked`]): cheap, no row is read.
+    Size,
+    /// Every element and property decoded.
+    Full,
+}
+
+/// A PLY file that fails a check.
+#[derive(Debug, thiserror::Error)]
+#[error("{error}")]
+pub struct BadFile {
+    /// The file.
+    pub path: PathBuf,
+    /// What is wrong with it (the message names the file too).
+    pub error: crate::ply::PlyError,
+}
+
+/// Every PLY file of every session, in name order: frames, poses and ground truth under
+/// `runs/<s>/`, and the session's `annotated_frames/<s>/`, `annotation/<s>/` and
+/// `collisions/<s>/`. Folders whose name starts with `.` (uncommitted work) are left out.
+pub fn session_ply_files(dataset: &Dataset) -> Result<Vec<PathBuf>, StatsError> {
+    let mut out = Vec::new();
+    for name in dataset.sessions()? {
+        let s = dataset.session_unchecked(&name);
+        for dir in [s.run_dir(), s.annotated_frames_dir(), s.annotation_dir(), s.collisions_dir()] {
+            collect_ply(&dir, &mut out)?;
+        }
+    }
+    Ok(out)
+}
+
+fn collect_ply(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), StatsError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |cause| StoreError::Io { path, cause }
+    };
+    if !dir.is_dir() {
+        return Ok(());
+    }
+    let mut entries = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(io(dir))? {
+        let e = e.map_err(io(dir))?;
+        if !e.file_name().to_string_lossy().starts_with('.') {
+            entries.push(e.path());
+        }
+    }
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            collect_ply(&p, out)?;
+        } else if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("ply")) {
+            out.push(p);
+        }
+    }
+    Ok(())
+}
+
+/// Checks each file of `paths` and returns those that fail, in the order given;
+/// `progress(done)` is called after each file.
+pub fn check_files(paths: &[PathBuf], check: FileCheck, progress: &mut dyn FnMut(usize)) -> Vec<BadFile> {
+    let mut reader = crate::ply::PlyReader::new();
+    let mut bad = Vec::new();
+    for (k, path) in paths.iter().enumerate() {
+        let r = match check {
+            FileCheck::Size => crate::ply::read_header_checked(path).map(drop),
+            FileCheck::Full => reader.open(path).and_then(|v| v.read_all()).map(drop),
+        };
+        if let Err(error) = r {
+            bad.push(BadFile { path: path.clone(), error });
+        }
+        progress(k + 1);
+    }
+    bad
 }
 
 fn check_count(path: &Path, frame: &Path, got: usize, expected: usize) -> Result<(), StatsError> {

@@ -63,17 +63,18 @@ pub enum StoreError {
         reason: String,
     },
     /// An I/O error on a path.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The path.
         path: PathBuf,
-        /// The error.
-        source: std::io::Error,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
-    move |source| StoreError::Io { path: path.to_path_buf(), source }
+    move |cause| StoreError::Io { path: path.to_path_buf(), cause }
 }
 
 /// A dataset root in the UTIn3D layout.

@@ -25,7 +25,7 @@ pub fn to_tum_string(traj: &Trajectory) -> String {
 /// Writes a TUM file atomically.
 pub fn write_tum(path: &Path, traj: &Trajectory) -> Result<(), StoreError> {
     crate::atomic::write_bytes_atomic(path, to_tum_string(traj).as_bytes())
-        .map_err(|source| StoreError::Io { path: path.to_path_buf(), source })
+        .map_err(|cause| StoreError::Io { path: path.to_path_buf(), cause })
 }
 
 /// Parses TUM text; `path` names the source in errors.
@@ -69,7 +69,7 @@ pub fn parse_tum(text: &str, path: &Path) -> Result<Trajectory, StoreError> {
 
 /// Reads a TUM file.
 pub fn read_tum(path: &Path) -> Result<Trajectory, StoreError> {
-    let text = std::fs::read_to_string(path).map_err(|source| StoreError::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|cause| StoreError::Io { path: path.to_path_buf(), cause })?;
     parse_tum(&text, path)
 }
 

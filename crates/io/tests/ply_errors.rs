@@ -30,6 +30,57 @@ fn io_error_names_the_file() {
 }
 
 #[test]
+fn an_io_error_is_printed_once_in_an_error_chain() {
+    use std::error::Error as _;
+    let e = ply::read_cloud(Path::new("/nonexistent/dir/f.ply")).unwrap_err();
+    // the operating system's reason is in the message; as a `source()` too, a printed chain
+    // (`error: …: No such file or directory (os error 2): No such file or directory (os
+    // error 2)`) would repeat it
+    assert!(e.to_string().contains("(os error 2)"), "{e}");
+    assert!(e.source().is_none(), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a file");
+    std::fs::write(&file, b"").unwrap();
+    let e = foresee_io::Dataset::create(file.join("root")).map(|_| ()).unwrap_err();
+    assert!(matches!(&e, foresee_io::StoreError::Io { .. }), "{e}");
+    assert_eq!(e.to_string().matches("(os error").count(), 1, "{e}");
+    assert!(e.source().is_none(), "{e}");
+    let e = foresee_io::lock::WriterLock::acquire(&file.join("x"), "t").unwrap_err();
+    assert_eq!(e.to_string().matches("(os error").count(), 1, "{e}");
+    assert!(e.source().is_none(), "{e}");
+    let e = foresee_io::config::load_toml::<toml::Value>(Path::new("/nonexistent.toml")).unwrap_err();
+    assert!(e.to_string().contains("(os error 2)") && e.source().is_none(), "{e}");
+}
+
+#[test]
+fn the_size_check_finds_short_and_long_binary_files_from_the_header_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    for format in [PlyFormat::BinaryLittleEndian, PlyFormat::BinaryBigEndian] {
+        let bytes = frame_bytes(format);
+        let path = dir.path().join("f.ply");
+        std::fs::write(&path, &bytes).unwrap();
+        assert_eq!(ply::read_header_checked(&path).unwrap().element("vertex").unwrap().count, 3);
+        std::fs::write(&path, &bytes[..bytes.len() - 5]).unwrap();
+        let e = ply::read_header_checked(&path).unwrap_err();
+        // 3 rows of 16 bytes, 43 left: row 2 is the first incomplete one
+        assert!(matches!(&e, PlyError::Truncated { row: 2, expected_bytes: 48, available_bytes: 43, .. }), "{e}");
+        assert!(e.to_string().contains("f.ply"), "{e}");
+        // plain `read_header` reads the header only and does not notice
+        assert!(ply::read_header(&path).is_ok());
+        let mut long = bytes.clone();
+        long.extend_from_slice(b"xyz");
+        std::fs::write(&path, &long).unwrap();
+        let e = ply::read_header_checked(&path).unwrap_err();
+        assert!(matches!(&e, PlyError::TrailingData { bytes: 3, .. }), "{e}");
+    }
+    // ASCII and list elements are left to the full parse
+    let path = dir.path().join("a.ply");
+    std::fs::write(&path, format!("{XYZ}1 2 3\n")).unwrap();
+    assert!(ply::read_header_checked(&path).is_ok());
+    assert!(ply::read_all(&path).is_err());
+}
+
+#[test]
 fn errors_name_the_file_or_memory() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.ply");

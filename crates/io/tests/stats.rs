@@ -4,7 +4,7 @@
 use foresee_core::{Label, PointCloud, SimCategory, Stamp};
 use foresee_io::labels::{write_categories, write_labels};
 use foresee_io::ply::{PlyFormat, write_cloud};
-use foresee_io::stats::{LabelSource, SessionStats, Split, dataset_stats};
+use foresee_io::stats::{FileCheck, LabelSource, SessionStats, Split, check_files, dataset_stats, session_ply_files};
 use foresee_io::{Dataset, Session};
 use nalgebra::Point3;
 
@@ -94,4 +94,36 @@ fn session_without_labels_has_no_dyn_columns() {
     assert_eq!(stats[0].labels, LabelSource::None);
     assert_eq!(stats[0].dyn_frames_pct(), None);
     assert_eq!(stats[0].date, None);
+}
+
+#[test]
+fn a_truncated_frame_fails_the_stats_and_both_checks_name_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let ds = Dataset::create(dir.path()).unwrap();
+    let a = ds.session_unchecked("a");
+    let stamps = write_session(&a, &[4, 4, 4], 5.0);
+    write_labels(&a.annotated_frame_path(stamps[0]), &[Label::Ground; 4]).unwrap();
+    // uncommitted work is not part of the session
+    std::fs::create_dir_all(ds.root().join("runs/a/.tmp")).unwrap();
+    std::fs::write(ds.root().join("runs/a/.tmp/x.ply"), b"junk").unwrap();
+    let files = session_ply_files(&ds).unwrap();
+    assert_eq!(files.len(), 4, "{files:?}");
+    assert!(check_files(&files, FileCheck::Full, &mut |_| {}).is_empty());
+    dataset_stats(&ds).unwrap();
+
+    let frame = &a.frame_path(stamps[1]);
+    let bytes = std::fs::read(frame).unwrap();
+    std::fs::write(frame, &bytes[..bytes.len() - 7]).unwrap();
+    let ascii = a.frame_path(stamps[2]);
+    std::fs::write(&ascii, "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n1\nnope\n").unwrap();
+    let err = dataset_stats(&ds).unwrap_err().to_string();
+    assert!(err.contains(&*frame.to_string_lossy()) && err.contains("truncated"), "{err}");
+    let mut calls = 0;
+    let size = check_files(&files, FileCheck::Size, &mut |_| calls += 1);
+    assert_eq!(calls, 4);
+    assert_eq!(size.iter().map(|b| b.path.clone()).collect::<Vec<_>>(), vec![frame.clone()]);
+    let full = check_files(&files, FileCheck::Full, &mut |_| {});
+    let paths: Vec<_> = full.iter().map(|b| b.path.clone()).collect();
+    assert_eq!(paths, vec![frame.clone(), ascii.clone()]);
+    assert!(full[1].to_string().contains("'nope'"), "{}", full[1]);
 }

@@ -68,12 +68,13 @@ pub fn append_rows(out: &mut String, stamp: Stamp, actors: &[ActorState]) {
 #[derive(Debug, thiserror::Error)]
 pub enum ActorsError {
     /// File system error.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The error.
-        source: std::io::Error,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
     /// A malformed line.
     #[error("{path}: line {line}: {reason}")]
@@ -89,7 +90,7 @@ pub enum ActorsError {
 
 /// Reads `actors.csv`, rows in file order.
 pub fn read_actors(path: &Path) -> Result<Vec<ActorRecord>, ActorsError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ActorsError::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|cause| ActorsError::Io { path: path.to_path_buf(), cause })?;
     let mut rows = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let err = |reason: String| ActorsError::Line { path: path.to_path_buf(), line: i + 1, reason };

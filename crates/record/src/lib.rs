@@ -23,4 +23,6 @@ pub mod scene;
 pub mod session;
 pub mod world_file;
 
-pub use session::{RecordError, RecordOptions, RecordSummary, SessionKind, record_session};
+pub use session::{
+    DiskEstimate, MAX_DURATION_S, RecordError, RecordOptions, RecordSummary, SessionKind, record_session,
+};

@@ -108,6 +108,83 @@ impl RecordOptions {
     fn density(&self) -> f64 {
         self.density_per_m2.unwrap_or_else(|| self.kind.default_density_per_m2())
     }
+
+    /// Checks the options as [`record_session`] does before it writes anything: duration
+    /// (positive, at most [`MAX_DURATION_S`]), warm-up, density, name and lidar.
+    pub fn validate(&self) -> Result<(), RecordError> {
+        validate(self)
+    }
+
+    /// Number of lidar frames the recording will hold.
+    pub fn frames(&self) -> u64 {
+        (self.duration_s / self.lidar.period_s() + 1e-9).floor() as u64
+    }
+
+    /// An upper bound of the bytes the recording writes for its lidar frames and their
+    /// per-point ground truth: every beam of every column returns a point (fewer do, as
+    /// beams without a hit give none). Poses, actors and the world file are left out.
+    pub fn estimated_bytes(&self) -> DiskEstimate {
+        let points_per_frame = self.lidar.beams() as u64 * u64::from(self.lidar.columns);
+        let (bytes_per_point, bytes_per_frame) = frame_file_sizes();
+        let frames = self.frames();
+        let per_frame = points_per_frame.saturating_mul(bytes_per_point).saturating_add(bytes_per_frame);
+        DiskEstimate { frames, points_per_frame, bytes_per_point, bytes: frames.saturating_mul(per_frame) }
+    }
+}
+
+/// The longest recording [`record_session`] accepts, s (24 h): at the paper's lidar (32 × 1024
+/// beams at 10 Hz) one day is up to about 0.8 TB on disk, and a longer recording is better
+/// split into sessions. The free space of the output folder is not checked (the standard
+/// library offers no way to ask for it).
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
+/// What a recording is expected to write (see [`RecordOptions::estimated_bytes`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DiskEstimate {
+    /// Lidar frames.
+    pub frames: u64,
+    /// Points per frame at most (beams × columns).
+    pub points_per_frame: u64,
+    /// Bytes per point: the frame file's fields and the ground-truth category.
+    pub bytes_per_point: u64,
+    /// Bytes in all, at most.
+    pub bytes: u64,
+}
+
+/// Bytes per point and per-file overhead (the two headers) of one frame as
+/// [`record_session`] writes it: a binary PLY with the lidar's fields and a category file.
+fn frame_file_sizes() -> (u64, u64) {
+    let cloud = |n: usize| foresee_core::PointCloud {
+        x: vec![0.0; n],
+        y: vec![0.0; n],
+        z: vec![0.0; n],
+        intensity: Some(vec![0.0; n]),
+        ring: Some(vec![0; n]),
+        time_s: Some(vec![0.0; n]),
+        ..foresee_core::PointCloud::default()
+    };
+    let frame = |n: usize| {
+        foresee_io::ply::cloud_to_vec(&cloud(n), PlyFormat::BinaryLittleEndian).map_or(0, |v| v.len() as u64)
+    };
+    let categories = |n: usize| {
+        let v = vec![0i32; n];
+        let table = foresee_io::ply::TableRef::new("vertex", n).column("cat", &v[..]);
+        foresee_io::ply::write_ply_to_vec(PlyFormat::BinaryLittleEndian, &[], &[table]).map_or(0, |v| v.len() as u64)
+    };
+    let overhead = frame(0) + categories(0);
+    ((frame(1) + categories(1)).saturating_sub(overhead), overhead)
+}
+
+/// `bytes` in a unit a reader takes in at a glance (kB, MB, GB, TB, PB, decimal).
+pub fn human_bytes(bytes: u64) -> String {
+    let mut v = bytes as f64;
+    for unit in ["B", "kB", "MB", "GB", "TB"] {
+        if v < 1000.0 {
+            return format!("{v:.1} {unit}");
+        }
+        v /= 1000.0;
+    }
+    format!("{v:.1} PB")
 }
 
 /// What was recorded.
@@ -167,12 +244,13 @@ pub enum RecordError {
     #[error(transparent)]
     World(#[from] foresee_sim::WorldError),
     /// The lidar failed.
-    #[error("frame {frame}: {source}")]
+    #[error("frame {frame}: {cause}")]
     Scan {
         /// Frame index.
         frame: usize,
-        /// The error.
-        source: ScanError,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: ScanError,
     },
     /// Writing a PLY failed.
     #[error(transparent)]
@@ -180,6 +258,19 @@ pub enum RecordError {
     /// The dataset layout.
     #[error(transparent)]
     Store(#[from] StoreError),
+    /// The duration is over [`MAX_DURATION_S`].
+    #[error(
+        "duration {duration_s} s is over the limit of {max_s} s (24 h) for one recording: its {} frames would take up to {} on disk ({} points per frame × {} bytes, ground truth included); record several shorter sessions (the free space of the output folder is not checked)",
+        estimate.frames, human_bytes(estimate.bytes), estimate.points_per_frame, estimate.bytes_per_point
+    )]
+    TooLong {
+        /// The duration asked for, s.
+        duration_s: f64,
+        /// The limit, s.
+        max_s: f64,
+        /// What the recording would write.
+        estimate: DiskEstimate,
+    },
     /// A session of this name exists, recorded with other parameters.
     #[error(
         "session '{session}' is already recorded with {field} = {recorded}, not {asked} ({path}): give another --name or --seed, or remove the session"
@@ -197,17 +288,18 @@ pub enum RecordError {
         asked: String,
     },
     /// Another file.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The error.
-        source: std::io::Error,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
 }
 
 fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> RecordError + '_ {
-    move |source| RecordError::Io { path: path.to_path_buf(), source }
+    move |cause| RecordError::Io { path: path.to_path_buf(), cause }
 }
 
 /// `YYYY-MM-DD_HH-MM-SS` of a Unix time (UTC).
@@ -251,6 +343,14 @@ fn validate(opts: &RecordOptions) -> Result<(), RecordError> {
     if !(opts.duration_s.is_finite() && opts.duration_s > 0.0) {
         return bad("duration", format!("must be a positive number of seconds, got {}", opts.duration_s));
     }
+    opts.lidar.validate().map_err(|e| RecordError::Option { field: "lidar", reason: e.to_string() })?;
+    if opts.duration_s > MAX_DURATION_S {
+        return Err(RecordError::TooLong {
+            duration_s: opts.duration_s,
+            max_s: MAX_DURATION_S,
+            estimate: opts.estimated_bytes(),
+        });
+    }
     if !(opts.warmup_s.is_finite() && opts.warmup_s >= 0.0) {
         return bad("warmup", format!("must be ≥ 0 s, got {}", opts.warmup_s));
     }
@@ -262,7 +362,6 @@ fn validate(opts: &RecordOptions) -> Result<(), RecordError> {
     if name.is_empty() || name.starts_with('.') || name.contains(['/', '\\']) {
         return bad("name", format!("'{name}' is not a usable folder name"));
     }
-    opts.lidar.validate().map_err(|e| RecordError::Option { field: "lidar", reason: e.to_string() })?;
     Ok(())
 }
 
@@ -347,7 +446,7 @@ pub fn record_session(
             &mut cloud,
             &mut scratch,
         )
-        .map_err(|source| RecordError::Scan { frame: k, source })?;
+        .map_err(|cause| RecordError::Scan { frame: k, cause })?;
         summary.scan_wall_s += clock.elapsed().as_secs_f64();
         let clock = Instant::now();
 

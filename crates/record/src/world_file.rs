@@ -132,12 +132,13 @@ pub struct WorldRecord {
 #[derive(Debug, thiserror::Error)]
 pub enum WorldFileError {
     /// File system error.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The error.
-        source: std::io::Error,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
     /// Invalid JSON or content.
     #[error("{path}: {reason}")]
@@ -151,8 +152,7 @@ pub enum WorldFileError {
 
 /// Reads `world.json`.
 pub fn read_world(path: &Path) -> Result<(WorldRecord, Vec<Solid>), WorldFileError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|source| WorldFileError::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|cause| WorldFileError::Io { path: path.to_path_buf(), cause })?;
     let rec: WorldRecord = serde_json::from_str(&text)
         .map_err(|e| WorldFileError::Invalid { path: path.to_path_buf(), reason: e.to_string() })?;
     let solids = rec

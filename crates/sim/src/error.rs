@@ -59,8 +59,8 @@ pub enum WorldError {
         /// The obstacle.
         obstacle: String,
     },
-    /// A goal is not connected to the main free space.
-    #[error("goal '{goal}' cannot be reached from the rest of the free space")]
+    /// A goal is not connected to the free region of the robot's start.
+    #[error("goal '{goal}' cannot be reached from the robot's start (walls or obstacles separate them)")]
     GoalUnreachable {
         /// The goal.
         goal: String,

@@ -120,3 +120,32 @@ fn other_bad_items() {
     let text = common::empty_room("[[10.0, 10.0], [19.8, 10.0]]");
     assert_eq!(err(&text), WorldError::WaypointInObstacle { index: 1, obstacle: "e".into() });
 }
+
+/// An L-shaped building in a 20 × 20 m bounding box: two 6 m wide wings. The free space
+/// outside the L (and around the bounds) is larger than the building's.
+fn l_shaped(goal_b: [f64; 2]) -> String {
+    let mut s = String::from(
+        "name = \"ell\"\nbounds = { min = [0.0, 0.0], max = [20.0, 20.0] }\nrobot = { position = [3.0, 3.0], yaw_deg = 0.0 }\ntour = { waypoints = [[17.0, 3.0], [3.0, 17.0]] }\n",
+    );
+    let corners = [[0, 0], [20, 0], [20, 6], [6, 6], [6, 20], [0, 20]];
+    for k in 0..corners.len() {
+        let (a, b) = (corners[k], corners[(k + 1) % corners.len()]);
+        s += &format!("[[walls]]\nname = \"w{k}\"\nfrom = [{}.0, {}.0]\nto = [{}.0, {}.0]\n", a[0], a[1], b[0], b[1]);
+    }
+    s += "[[rooms]]\nname = \"ell\"\npolygon = [[0.0, 0.0], [20.0, 0.0], [20.0, 6.0], [6.0, 6.0], [6.0, 20.0], [0.0, 20.0]]\n";
+    s += &format!(
+        "[[goals]]\nname = \"east\"\nposition = [18.0, 3.0]\n[[goals]]\nname = \"b\"\nposition = [{:.1}, {:.1}]\n",
+        goal_b[0], goal_b[1]
+    );
+    s
+}
+
+#[test]
+fn an_l_shaped_building_is_judged_from_the_robots_start() {
+    let w = World::from_toml(&l_shaped([3.0, 18.0]), "ell.toml").unwrap();
+    assert!(w.instantiate(1).unwrap().goals.len() >= 2);
+    // a goal outdoors (in the corner the L leaves free) cannot be reached from the start
+    let e = err(&l_shaped([14.0, 14.0]));
+    assert_eq!(e, WorldError::GoalUnreachable { goal: "b".into() });
+    assert!(e.to_string().contains("from the robot's start"), "{e}");
+}

@@ -177,6 +177,15 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
         None => AnnotateConfig::default(),
     };
     cfg.validate()?;
+    if a.map.is_none() && foresee_annotate::pipeline::available_maps(&dataset)?.is_empty() {
+        let root = a.root.display();
+        bail!(
+            "no map found under {}: annotate aligns each session on a map, so build one first with \
+             `foresee map build {root} --mapping <session>` from a session without people (`foresee sim record \
+             --kind mapping` records one)",
+            dataset.root().join("slam_offline").join("").display()
+        );
+    }
     let map = LoadedMap::load(&dataset, a.map.as_deref(), &cfg)?;
     let sessions: Vec<String> = if a.sessions.is_empty() {
         let used = build_sessions(&dataset, &map.name)?;

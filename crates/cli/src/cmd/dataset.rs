@@ -1,9 +1,11 @@
 //! `foresee dataset …`: inspect a dataset root.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use foresee_io::Dataset;
-use foresee_io::stats::{LabelSource, SessionStats, Split, dataset_stats};
+use foresee_io::stats::{
+    BadFile, FileCheck, LabelSource, SessionStats, Split, check_files, dataset_stats, session_ply_files,
+};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -13,6 +15,9 @@ pub enum DatasetCommand {
     /// Per-session table: date, train/val, duration, frames, millions of points, DynF, DynP
     /// (the columns of the paper's Tables II–III), with totals.
     Stats(StatsArgs),
+    /// Parse every PLY file of every session fully (frames, poses, ground truth,
+    /// annotations, SOGM points) and list each file that fails, with the reason.
+    Check(CheckArgs),
     /// Export a session's trajectory (`loc_pose.ply`, or `gt_pose.ply` with `--gt`) in the
     /// TUM format (`stamp tx ty tz qx qy qz qw`) for standard trajectory tools (evo, …).
     Tum(TumArgs),
@@ -33,6 +38,16 @@ pub struct TumArgs {
     pub out: Option<PathBuf>,
 }
 
+/// Arguments of `dataset check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Dataset root (the folder that contains `runs/`).
+    pub root: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
 /// Arguments of `dataset stats`.
 #[derive(Debug, Args)]
 pub struct StatsArgs {
@@ -47,8 +62,28 @@ pub struct StatsArgs {
 pub fn run(cmd: DatasetCommand) -> Result<()> {
     match cmd {
         DatasetCommand::Stats(args) => stats(args),
+        DatasetCommand::Check(args) => check(args),
         DatasetCommand::Tum(args) => tum(args),
     }
+}
+
+/// Prints each bad file on stderr; the error to return when there is any.
+fn report_bad(bad: &[BadFile], checked: usize, what: &str) -> Result<()> {
+    for b in bad {
+        eprintln!("bad file: {b}");
+    }
+    if bad.is_empty() { Ok(()) } else { bail!("{} of {checked} PLY files {what}", bad.len()) }
+}
+
+fn check(args: CheckArgs) -> Result<()> {
+    let dataset = Dataset::open(&args.root)?;
+    let files = session_ply_files(&dataset)?;
+    let bar = crate::progress::bar(args.quiet, files.len() as u64, "checking", "files");
+    let bad = check_files(&files, FileCheck::Full, &mut |done| bar.set_position(done as u64));
+    bar.finish_and_clear();
+    report_bad(&bad, files.len(), &format!("of {} do not parse", args.root.display()))?;
+    println!("{}: {} PLY files of {} sessions parse", args.root.display(), files.len(), dataset.sessions()?.len());
+    Ok(())
 }
 
 fn tum(args: TumArgs) -> Result<()> {
@@ -65,6 +100,17 @@ fn tum(args: TumArgs) -> Result<()> {
 
 fn stats(args: StatsArgs) -> Result<()> {
     let dataset = Dataset::open(&args.root)?;
+    let files = session_ply_files(&dataset)?;
+    let bad = check_files(&files, FileCheck::Size, &mut |_| {});
+    report_bad(
+        &bad,
+        files.len(),
+        &format!(
+            "of {} are damaged (`foresee dataset check {}` parses every file)",
+            args.root.display(),
+            args.root.display()
+        ),
+    )?;
     let sessions = dataset_stats(&dataset).with_context(|| format!("reading {}", args.root.display()))?;
     let total = SessionStats::total(&sessions);
     if args.json {

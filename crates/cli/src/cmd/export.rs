@@ -33,6 +33,9 @@ use foresee_viz::color::{label_color, time_color, viridis_like};
 pub enum ExportCommand {
     /// A session as one coloured PLY point cloud (labels, trajectory, optional SOGM).
     Ply(PlyArgs),
+    /// A session as one MCAP file for Foxglove and Rerun (labelled points, poses, people,
+    /// the network's SOGM), with time scrubbing.
+    Mcap(super::export_mcap::McapArgs),
 }
 
 /// Arguments of `export ply`.
@@ -110,7 +113,10 @@ impl PlyScene {
 
 /// Runs an `export` subcommand.
 pub fn run(c: ExportCommand) -> Result<()> {
-    let ExportCommand::Ply(a) = c;
+    let a = match c {
+        ExportCommand::Ply(a) => a,
+        ExportCommand::Mcap(a) => return super::export_mcap::run(a),
+    };
     super::check_span(a.from, a.to)?;
     let dataset = Dataset::open(&a.root)?;
     let sd = SessionData::open(&dataset, &a.session)?;
@@ -174,7 +180,8 @@ pub fn run(c: ExportCommand) -> Result<()> {
     }
     let out = a.out.clone().unwrap_or_else(|| a.root.join("export").join(format!("{}.ply", a.session)));
     let comment = format!("foresee export: session {}, frames {first}..={last} every {}", a.session, a.every);
-    foresee_io::atomic::write_bytes_atomic(&out, &scene.to_bytes(&comment))?;
+    foresee_io::atomic::write_bytes_atomic(&out, &scene.to_bytes(&comment))
+        .with_context(|| format!("cannot write {}", out.display()))?;
     println!(
         "{}: {} points of {} frames ({}), trajectory of {} poses{}",
         out.display(),

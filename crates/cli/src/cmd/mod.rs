@@ -5,6 +5,7 @@ pub mod config;
 pub mod dataset;
 pub mod demo;
 pub mod export;
+pub mod export_mcap;
 pub mod lifelong;
 pub mod nav;
 pub mod net;
@@ -37,6 +38,41 @@ impl RunFlags {
 /// process), held until the returned guard drops.
 pub(crate) fn lock_writer(dir: &std::path::Path) -> anyhow::Result<foresee_io::lock::WriterLock> {
     Ok(foresee_io::lock::WriterLock::acquire(dir, &foresee_io::lock::this_command())?)
+}
+
+/// The output folder of a command that creates it: removed again, with what the command
+/// put in it, when the command fails before [`NewFolder::keep`], so that a failed command
+/// leaves no empty folder behind. A folder that existed before is never removed.
+#[must_use = "the folder is removed when this is dropped without keep()"]
+pub(crate) struct NewFolder {
+    /// The topmost folder of the path that did not exist when the command started.
+    created: Option<std::path::PathBuf>,
+}
+
+impl NewFolder {
+    /// Notes which part of `dir` is missing, before the command creates it.
+    pub(crate) fn note(dir: &std::path::Path) -> NewFolder {
+        let mut created = None;
+        let mut d = Some(dir);
+        while let Some(p) = d.filter(|p| !p.as_os_str().is_empty() && !p.exists()) {
+            created = Some(p.to_path_buf());
+            d = p.parent();
+        }
+        NewFolder { created }
+    }
+
+    /// The command succeeded: the folder stays.
+    pub(crate) fn keep(mut self) {
+        self.created = None;
+    }
+}
+
+impl Drop for NewFolder {
+    fn drop(&mut self) {
+        if let Some(dir) = self.created.take() {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+    }
 }
 
 /// A clap value parser for counts that must be at least 1 (`--every`, `--size`, …).

@@ -156,6 +156,11 @@ fn record(a: RecordArgs) -> Result<()> {
         Some(name) => lidar_preset(name)?,
         None => config.lidar,
     };
+    match opts.validate() {
+        Err(e @ foresee_record::RecordError::TooLong { .. }) => bail!("--duration: {e}"),
+        r => r?,
+    }
+    let new_root = super::NewFolder::note(&a.out);
     let _lock = super::lock_writer(&a.out)?;
     let dataset = Dataset::create(&a.out)?;
     let bar = progress::bar(a.quiet || a.json, 0, &format!("recording {}", opts.session_name()), "frames");
@@ -165,6 +170,7 @@ fn record(a: RecordArgs) -> Result<()> {
         bar.set_position(done as u64);
     })?;
     bar.finish_and_clear();
+    new_root.keep();
     let wall = start.elapsed().as_secs_f64();
     if a.json {
         let mut v = serde_json::to_value(&summary)?;

@@ -10,13 +10,13 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum PlyError {
     /// The operating system refused a read or write.
-    #[error("{}: I/O error: {source}", path.display())]
+    #[error("{}: I/O error: {cause}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error.
-        #[source]
-        source: std::io::Error,
+        /// The underlying error (in the message, not a `source()`, so that a printed
+        /// error chain names it once).
+        cause: std::io::Error,
     },
     /// The data does not start with the `ply` magic line.
     #[error("{}: not a PLY file (it must start with the line 'ply')", path.display())]

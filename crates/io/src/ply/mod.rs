@@ -26,6 +26,9 @@
 //! row → [`PlyError::TrailingData`]). These checks run before anything is allocated for the
 //! rows, so a header declaring 10^12 rows fails without allocating them.
 //!
+//! [`read_header_checked`] does the binary size check from the header and the file size
+//! alone, without reading the rows.
+//!
 //! Writing ([`write_ply`]) is atomic ([`write_atomic`]). Point clouds in the UTIn3D field
 //! conventions: [`read_cloud`], [`write_cloud`].
 
@@ -56,21 +59,61 @@ use std::io::Read;
 use std::path::Path;
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> PlyError + '_ {
-    move |source| PlyError::Io { path: path.to_path_buf(), source }
+    move |cause| PlyError::Io { path: path.to_path_buf(), cause }
 }
 
 /// Reads only the header of the file at `path` (not the data after it).
 pub fn read_header(path: &Path) -> Result<PlyHeader, PlyError> {
     let mut file = File::open(path).map_err(io_error(path))?;
+    Ok(header_of(&mut file, path)?.header)
+}
+
+/// Parses the header at the start of `file`, reading no more of it than the header needs.
+fn header_of(file: &mut File, path: &Path) -> Result<header::ParsedHeader, PlyError> {
     let mut buf = Vec::new();
     let mut chunk = 4096u64;
     loop {
-        let got = (&mut file).take(chunk).read_to_end(&mut buf).map_err(io_error(path))?;
+        let got = (&mut *file).take(chunk).read_to_end(&mut buf).map_err(io_error(path))?;
         if header::header_len(&buf).is_some() || got == 0 {
-            return Ok(header::parse_header(&buf, path)?.header);
+            return header::parse_header(&buf, path);
         }
         chunk = chunk.saturating_mul(2).min(1 << 24);
     }
+}
+
+/// Reads the header of the file at `path` and checks the file's size against it, without
+/// reading the data: a binary file whose elements all have fixed-size rows must hold
+/// exactly the bytes its header declares (short → [`PlyError::Truncated`], longer →
+/// [`PlyError::TrailingData`]). ASCII files and elements with list properties are not
+/// checked here (their size is known only by parsing them, see [`PlyView`]).
+pub fn read_header_checked(path: &Path) -> Result<PlyHeader, PlyError> {
+    let mut file = File::open(path).map_err(io_error(path))?;
+    let file_len = file.metadata().map_err(io_error(path))?.len();
+    let parsed = header_of(&mut file, path)?;
+    if parsed.header.format == PlyFormat::Ascii {
+        return Ok(parsed.header);
+    }
+    let mut pos = parsed.data_offset as u64;
+    for e in &parsed.header.elements {
+        let Some(stride) = e.fixed_stride() else { return Ok(parsed.header) };
+        let stride = stride as u64;
+        let need = e.count.saturating_mul(stride);
+        let available = file_len.saturating_sub(pos);
+        if available < need {
+            return Err(PlyError::Truncated {
+                path: path.to_path_buf(),
+                element: e.name.clone(),
+                row: available.checked_div(stride).unwrap_or(0),
+                expected_bytes: need,
+                available_bytes: available,
+            });
+        }
+        pos += need;
+    }
+    if file_len > pos {
+        return Err(PlyError::TrailingData { path: path.to_path_buf(), offset: pos, bytes: file_len - pos });
+    }
+    Ok(parsed.header)
 }
 
 /// Parses the header at the start of in-memory data.

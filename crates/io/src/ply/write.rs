@@ -17,7 +17,7 @@ const BLOCK_ROWS: usize = 8192;
 pub fn write_ply(path: &Path, format: PlyFormat, comments: &[&str], tables: &[TableRef<'_>]) -> Result<(), PlyError> {
     validate(comments, tables, path)?;
     write_atomic(path, |w| write_unchecked(w, format, comments, tables))
-        .map_err(|source| PlyError::Io { path: path.to_path_buf(), source })
+        .map_err(|cause| PlyError::Io { path: path.to_path_buf(), cause })
 }
 
 /// Writes `tables` as PLY into `writer`; errors name the path `<memory>`.
@@ -29,8 +29,7 @@ pub fn write_ply_to<W: Write>(
 ) -> Result<(), PlyError> {
     let path = Path::new(super::MEMORY_PATH);
     validate(comments, tables, path)?;
-    write_unchecked(writer, format, comments, tables)
-        .map_err(|source| PlyError::Io { path: path.to_path_buf(), source })
+    write_unchecked(writer, format, comments, tables).map_err(|cause| PlyError::Io { path: path.to_path_buf(), cause })
 }
 
 /// Writes `tables` as PLY into a new vector.

@@ -145,18 +145,6 @@ impl World {
                 return Err(WorldError::GoalInObstacle { goal: g.name.clone(), obstacle: name_at(p) });
             }
         }
-        let comps = occ.components();
-        let mut sizes = std::collections::BTreeMap::<u32, usize>::new();
-        for &l in comps.data.iter().filter(|&&l| l != u32::MAX) {
-            *sizes.entry(l).or_default() += 1;
-        }
-        let main = sizes.iter().max_by_key(|&(l, n)| (*n, std::cmp::Reverse(*l))).map(|(l, _)| *l);
-        for g in &self.goals {
-            let label = comps.cell_of(Point2::from(g.position)).map(|(i, j)| comps.data[comps.idx(i, j)]);
-            if label != main {
-                return Err(WorldError::GoalUnreachable { goal: g.name.clone() });
-            }
-        }
         let in_bounds = |p: Point2<f64>| {
             p.x > self.bounds.min[0] && p.y > self.bounds.min[1] && p.x < self.bounds.max[0] && p.y < self.bounds.max[1]
         };
@@ -177,6 +165,25 @@ impl World {
         };
         if let Some(obstacle) = blocked(Point2::from(self.robot.position)) {
             return Err(WorldError::RobotStartInObstacle { obstacle });
+        }
+        // Goals must be reachable from the robot's start: the free region it stands in, not
+        // the largest one (outside a building that does not fill its bounds, the largest
+        // free region can be the outdoors).
+        let comps = occ.components();
+        let label_at =
+            |p: Point2<f64>| comps.cell_of(p).map(|(i, j)| comps.data[comps.idx(i, j)]).filter(|&l| l != u32::MAX);
+        let start = label_at(Point2::from(self.robot.position)).or_else(|| {
+            // a start on an inflated cell (its disc is clear): the largest region
+            let mut sizes = std::collections::BTreeMap::<u32, usize>::new();
+            for &l in comps.data.iter().filter(|&&l| l != u32::MAX) {
+                *sizes.entry(l).or_default() += 1;
+            }
+            sizes.iter().max_by_key(|&(l, n)| (*n, std::cmp::Reverse(*l))).map(|(l, _)| *l)
+        });
+        for g in &self.goals {
+            if label_at(Point2::from(g.position)) != start {
+                return Err(WorldError::GoalUnreachable { goal: g.name.clone() });
+            }
         }
         for (index, w) in self.tour.waypoints.iter().enumerate() {
             if let Some(obstacle) = blocked(Point2::from(*w)) {
