@@ -22,11 +22,12 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("foresee-annotate", &["core", "io", "slam", "ray", "morpho"]),
     ("foresee-record", &["core", "io", "lidar", "sim", "viz"]),
     ("foresee-nav", &["core", "io", "lidar", "sim", "record", "sogm", "risk", "plan", "viz"]),
+    ("foresee-export", &["core", "io", "record", "sogm"]),
     (
         "foresee",
         &[
             "core", "io", "lidar", "sim", "record", "slam", "ray", "morpho", "annotate", "net", "sogm", "risk", "plan",
-            "nav", "viz",
+            "nav", "export", "viz",
         ],
     ),
 ];
