@@ -402,6 +402,15 @@ pub fn run(a: ReportArgs) -> Result<()> {
     if !a.dir.is_dir() {
         anyhow::bail!("{}: not a folder (give the --out folder of `foresee demo`)", a.dir.display());
     }
+    if !SECTIONS.iter().any(|s| a.dir.join(s.folder).is_dir()) {
+        let folders: Vec<String> = SECTIONS.iter().map(|s| format!("{}/", s.folder)).collect();
+        anyhow::bail!(
+            "{}: no stage outputs (expected at least one of {}, as `foresee demo --out {}` writes them)",
+            a.dir.display(),
+            folders.join(", "),
+            a.dir.display()
+        );
+    }
     let p = write_report(&a.dir)?;
     println!(
         "report: {} sections with results, {} not run\n  {}\n  {}",

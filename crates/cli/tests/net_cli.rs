@@ -110,6 +110,12 @@ fn train_resume_eval_predict() {
     // a session without annotations (e.g. a mapping session) is left out of the default selection
     record(&root, "3");
     assert_eq!(std::fs::read_dir(root.join("runs")).unwrap().count(), 3, "a third session");
+    // every annotated session held out for validation: nothing to train on, and it says why
+    let both = format!("{val_s},{train_s}");
+    fails(
+        &["train", r, "--preset", "tiny", "--config", c, "--val-sessions", &both, "--out", a, "--quiet"],
+        &["every annotated session is a validation session", "--val-sessions"],
+    );
     // uninterrupted: 2 epochs × 3 steps
     let common = ["--preset", "tiny", "--config", c, "--val-sessions", val_s.as_str(), "--quiet"];
     let mut args = vec!["train", r, "--out", a, "--epochs", "2"];

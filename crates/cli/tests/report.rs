@@ -581,10 +581,20 @@ fn report_of_a_missing_folder_fails_clearly() {
 }
 
 #[test]
-fn an_empty_demo_folder_gives_a_report_with_every_section_not_run() {
+fn an_empty_folder_is_refused_and_missing_stages_are_reported_not_run() {
     let tmp = tempfile::tempdir().unwrap();
+    let out = foresee().arg("report").arg(tmp.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no stage outputs") && err.contains("dataset/") && err.contains("nav/"), "{err}");
+    assert!(!tmp.path().join("report").exists(), "nothing written");
+    // one stage folder: the five others are reported as not run
+    std::fs::create_dir(tmp.path().join("dataset")).unwrap();
     let (html, _) = report(tmp.path());
-    assert_eq!(html.matches("<strong>Not run.</strong>").count(), 6);
+    assert_eq!(html.matches("<strong>Not run.</strong>").count(), 6, "an empty stage folder holds no result either");
+    std::fs::write(tmp.path().join("dataset").join("summary.md"), "| a | b |\n|---|---|\n| 1 | 2 |\n").unwrap();
+    let (html, _) = report(tmp.path());
+    assert_eq!(html.matches("<strong>Not run.</strong>").count(), 5);
     check_nesting(&html);
 }
 

@@ -31,6 +31,33 @@ pub enum ConfigError {
     Serialize(String),
 }
 
+/// The first key (a dotted path, keys in sorted order) where two TOML values differ, with
+/// both values as TOML text (`(absent)` for a missing key): what an error names when a
+/// stored configuration is not the one asked for.
+pub fn first_difference(a: &toml::Value, b: &toml::Value) -> Option<(String, String, String)> {
+    difference_at("", a, b)
+}
+
+fn difference_at(at: &str, a: &toml::Value, b: &toml::Value) -> Option<(String, String, String)> {
+    let show = |v: Option<&toml::Value>| v.map_or_else(|| "(absent)".to_string(), |v| v.to_string());
+    match (a, b) {
+        (toml::Value::Table(x), toml::Value::Table(y)) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            keys.into_iter().find_map(|k| {
+                let path = if at.is_empty() { k.clone() } else { format!("{at}.{k}") };
+                match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => difference_at(&path, u, v),
+                    (u, v) => Some((path, show(u), show(v))),
+                }
+            })
+        }
+        _ if a == b => None,
+        _ => Some((at.to_string(), a.to_string(), b.to_string())),
+    }
+}
+
 /// Parses a configuration from TOML text; `path` names the source in errors.
 pub fn parse_toml<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, ConfigError> {
     toml::from_str(text).map_err(|e| ConfigError::Parse { path: path.to_path_buf(), message: e.to_string() })
@@ -59,6 +86,16 @@ pub fn save_toml<T: Serialize>(path: &Path, config: &T) -> Result<(), ConfigErro
 mod tests {
     use super::*;
     use serde::Deserialize;
+
+    #[test]
+    fn first_difference_names_the_dotted_key_and_both_values() {
+        let a: toml::Value = toml::from_str("x = 1\n[b]\nc = 2.5\nd = \"z\"\n").unwrap();
+        assert_eq!(first_difference(&a, &a), None);
+        let b: toml::Value = toml::from_str("x = 1\n[b]\nc = 3.5\nd = \"y\"\n").unwrap();
+        assert_eq!(first_difference(&a, &b), Some(("b.c".into(), "2.5".into(), "3.5".into())));
+        let c: toml::Value = toml::from_str("x = 1\n[b]\nc = 2.5\n").unwrap();
+        assert_eq!(first_difference(&a, &c), Some(("b.d".into(), "\"z\"".into(), "(absent)".into())));
+    }
 
     #[derive(Debug, Default, PartialEq, Serialize, Deserialize)]
     #[serde(deny_unknown_fields, default)]

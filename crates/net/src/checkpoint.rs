@@ -41,23 +41,38 @@ fn paths(stem: &Path) -> (PathBuf, PathBuf) {
 pub fn save_checkpoint(model: &SogmNet, stem: &Path) -> Result<()> {
     let (bpk, json) = paths(stem);
     model.clone().save_file(&bpk).map_err(|e| NetError::Record { path: bpk.clone(), message: e.to_string() })?;
-    let digest = foresee_io::digest::sha256_file(&bpk).map_err(|source| NetError::Io { path: bpk.clone(), source })?;
+    let digest = foresee_io::digest::sha256_file(&bpk).map_err(|cause| NetError::Io { path: bpk.clone(), cause })?;
     let meta = CheckpointMeta {
         format_version: CHECKPOINT_VERSION,
         crate_version: env!("CARGO_PKG_VERSION").into(),
         config: model.config.clone(),
         weights_sha256: Some(digest),
     };
-    let text =
-        serde_json::to_string_pretty(&meta).map_err(|source| NetError::Metadata { path: json.clone(), source })?;
-    std::fs::write(&json, text).map_err(|source| NetError::Io { path: json.clone(), source })
+    let text = serde_json::to_string_pretty(&meta).map_err(|cause| NetError::Metadata { path: json.clone(), cause })?;
+    std::fs::write(&json, text).map_err(|cause| NetError::Io { path: json.clone(), cause })
 }
 
 /// Reads the metadata of a checkpoint.
 pub fn read_meta(stem: &Path) -> Result<CheckpointMeta> {
     let (_, json) = paths(stem);
-    let text = std::fs::read_to_string(&json).map_err(|source| NetError::Io { path: json.clone(), source })?;
-    serde_json::from_str(&text).map_err(|source| NetError::Metadata { path: json, source })
+    let text = std::fs::read_to_string(&json).map_err(|cause| NetError::Io { path: json.clone(), cause })?;
+    serde_json::from_str(&text).map_err(|cause| NetError::Metadata { path: json, cause })
+}
+
+/// The detail of a same-preset mismatch: the first differing field (a dotted path) with its
+/// value on both sides, each cut to 80 characters (a whole config is kilobytes of TOML).
+fn config_difference(found: &NetConfig, expected: &NetConfig) -> String {
+    let cut =
+        |s: String| if s.chars().count() > 80 { format!("{}…", s.chars().take(80).collect::<String>()) } else { s };
+    match (toml::Value::try_from(found), toml::Value::try_from(expected)) {
+        (Ok(a), Ok(b)) => match foresee_io::config::first_difference(&a, &b) {
+            Some((field, f, e)) => {
+                format!(": same preset name, but `{field}` is {} in the checkpoint and {} here", cut(f), cut(e))
+            }
+            None => ": same preset name, different config".into(),
+        },
+        _ => ": same preset name, different config".into(),
+    }
 }
 
 /// Loads a checkpoint into `model`, refusing one written for another preset, config or format
@@ -78,11 +93,10 @@ pub fn load_checkpoint(model: SogmNet, stem: &Path) -> Result<SogmNet> {
         return Err(mismatch(String::new()));
     }
     if &meta.config != expected {
-        return Err(mismatch(": same preset name, different config".into()));
+        return Err(mismatch(config_difference(&meta.config, expected)));
     }
     if let Some(expected) = &meta.weights_sha256 {
-        let found =
-            foresee_io::digest::sha256_file(&bpk).map_err(|source| NetError::Io { path: bpk.clone(), source })?;
+        let found = foresee_io::digest::sha256_file(&bpk).map_err(|cause| NetError::Io { path: bpk.clone(), cause })?;
         if &found != expected {
             return Err(NetError::Corrupt { path: bpk, expected: expected.clone(), found });
         }
@@ -145,5 +159,19 @@ mod tests {
         let err = load_checkpoint(cfg.init(&device).unwrap(), &stem).unwrap_err();
         assert!(matches!(err, NetError::Corrupt { .. }), "{err}");
         assert!(err.to_string().contains("m.bpk"), "{err}");
+    }
+
+    #[test]
+    fn a_same_preset_mismatch_names_the_first_differing_field_in_one_short_line() {
+        let cfg = NetConfig::tiny();
+        let device = ComputeDevice::Cpu.burn().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let stem = dir.path().join("m");
+        save_checkpoint(&cfg.init(&device).unwrap(), &stem).unwrap();
+        let mut other = cfg.clone();
+        other.backbone.leaky_relu_slope = 0.2;
+        let err = load_checkpoint(other.init(&device).unwrap(), &stem).unwrap_err().to_string();
+        assert!(err.contains("`backbone.leaky_relu_slope` is 0.1 in the checkpoint and 0.2 here"), "{err}");
+        assert!(err.len() < 400 && !err.contains('\n'), "{} bytes: {err}", err.len());
     }
 }

@@ -227,10 +227,17 @@ fn index_roots(cfg: &TrainConfig, opts: &TrainOptions<'_>) -> DataResult<(Vec<Ro
             let annotated =
                 crate::data::annotated_sessions(&ds, names.iter().filter(|n| !opts.val_sessions.contains(n)))?;
             if annotated.is_empty() {
-                return Err(DataError::NoFrames {
-                    what: root.display().to_string(),
-                    reason: "no annotated session (run `foresee annotate` first)".into(),
-                });
+                let validation =
+                    crate::data::annotated_sessions(&ds, names.iter().filter(|n| opts.val_sessions.contains(n)))?;
+                let reason = if validation.is_empty() {
+                    "no annotated session (run `foresee annotate` first)".into()
+                } else {
+                    format!(
+                        "every annotated session is a validation session ({}): leave at least one out of --val-sessions to train on",
+                        validation.join(", ")
+                    )
+                };
+                return Err(DataError::NoFrames { what: root.display().to_string(), reason });
             }
             annotated
         } else {

@@ -512,7 +512,7 @@ fn check_same_recording(session: &str, path: &std::path::Path, opts: &RecordOpti
         }
         v
     };
-    match first_difference("", &strip(recorded), &strip(asked)) {
+    match foresee_io::config::first_difference(&strip(recorded), &strip(asked)) {
         None => Ok(()),
         Some((field, recorded, asked)) => Err(RecordError::Mismatch {
             session: session.to_string(),
@@ -521,27 +521,6 @@ fn check_same_recording(session: &str, path: &std::path::Path, opts: &RecordOpti
             recorded,
             asked,
         }),
-    }
-}
-
-/// The first key (dotted path) where two TOML values differ, with both values.
-fn first_difference(at: &str, a: &toml::Value, b: &toml::Value) -> Option<(String, String, String)> {
-    let show = |v: Option<&toml::Value>| v.map_or_else(|| "(absent)".to_string(), |v| v.to_string());
-    match (a, b) {
-        (toml::Value::Table(x), toml::Value::Table(y)) => {
-            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
-            keys.sort();
-            keys.dedup();
-            keys.into_iter().find_map(|k| {
-                let path = if at.is_empty() { k.clone() } else { format!("{at}.{k}") };
-                match (x.get(k), y.get(k)) {
-                    (Some(u), Some(v)) => first_difference(&path, u, v),
-                    (u, v) => Some((path, show(u), show(v))),
-                }
-            })
-        }
-        _ if a == b => None,
-        _ => Some((at.to_string(), a.to_string(), b.to_string())),
     }
 }
 
