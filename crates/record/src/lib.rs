@@ -24,5 +24,5 @@ pub mod session;
 pub mod world_file;
 
 pub use session::{
-    DiskEstimate, MAX_DURATION_S, RecordError, RecordOptions, RecordSummary, SessionKind, record_session,
+    DiskEstimate, MAX_DURATION_S, RecordError, RecordOptions, RecordSummary, SessionKind, check_space, record_session,
 };

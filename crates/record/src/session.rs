@@ -260,7 +260,7 @@ pub enum RecordError {
     Store(#[from] StoreError),
     /// The duration is over [`MAX_DURATION_S`].
     #[error(
-        "duration {duration_s} s is over the limit of {max_s} s (24 h) for one recording: its {} frames would take up to {} on disk ({} points per frame × {} bytes, ground truth included); record several shorter sessions (the free space of the output folder is not checked)",
+        "duration {duration_s} s is over the limit of {max_s} s (24 h) for one recording: its {} frames would take up to {} on disk ({} points per frame × {} bytes, ground truth included); record several shorter sessions",
         estimate.frames, human_bytes(estimate.bytes), estimate.points_per_frame, estimate.bytes_per_point
     )]
     TooLong {
@@ -269,6 +269,19 @@ pub enum RecordError {
         /// The limit, s.
         max_s: f64,
         /// What the recording would write.
+        estimate: DiskEstimate,
+    },
+    /// The output file system has less free space than the recording may need.
+    #[error(
+        "{path}: {} free, but the recording's {} frames may take up to {} ({} points per frame × {} bytes, ground truth included): free some space, shorten --duration or record elsewhere",
+        human_bytes(*available), estimate.frames, human_bytes(estimate.bytes), estimate.points_per_frame, estimate.bytes_per_point
+    )]
+    NoSpace {
+        /// The dataset root.
+        path: PathBuf,
+        /// Free bytes there.
+        available: u64,
+        /// What the recording may write.
         estimate: DiskEstimate,
     },
     /// A session of this name exists, recorded with other parameters.
@@ -365,6 +378,18 @@ fn validate(opts: &RecordOptions) -> Result<(), RecordError> {
     Ok(())
 }
 
+/// Refuses a recording that may not fit in the free space of `root`'s file system (the
+/// estimate is an upper bound: every beam of every column returning). A file system whose
+/// free space cannot be read is not checked.
+pub fn check_space(root: &std::path::Path, estimate: DiskEstimate) -> Result<(), RecordError> {
+    match fs4::available_space(root) {
+        Ok(available) if available < estimate.bytes => {
+            Err(RecordError::NoSpace { path: root.to_path_buf(), available, estimate })
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Records a session into `dataset`, calling `progress(done, total)` after each frame.
 /// A complete session of the same name is left as it is (`recorded: false`).
 pub fn record_session(
@@ -382,6 +407,7 @@ pub fn record_session(
         return Ok(RecordSummary { session: name, frames, recorded: false, ..RecordSummary::empty() });
     }
     let world = opts.world.as_ref().ok_or(RecordError::Option { field: "world", reason: "no world given".into() })?;
+    check_space(dataset.root(), opts.estimated_bytes())?;
     let tmp_name = format!(".{name}.partial");
     let session = dataset.session_unchecked(&tmp_name);
     if session.run_dir().exists() {
