@@ -91,6 +91,9 @@ enum Command {
     /// for Foxglove and Rerun (MCAP, over time).
     #[command(subcommand)]
     Export(cmd::export::ExportCommand),
+    /// Import recordings from other tools as sessions (ROS 1 bags).
+    #[command(subcommand)]
+    Import(cmd::import::ImportCommand),
     /// The paper's studies that train several networks (lifelong learning, Table IV).
     #[command(subcommand)]
     Experiment(cmd::lifelong::ExperimentCommand),
@@ -158,5 +161,6 @@ fn run(cli: Cli) -> Result<()> {
         Command::Report(a) => report::run(a),
         Command::Experiment(c) => cmd::lifelong::run(c),
         Command::Export(c) => cmd::export::run(c),
+        Command::Import(c) => cmd::import::run(c),
     }
 }

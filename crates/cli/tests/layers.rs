@@ -22,12 +22,13 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("foresee-annotate", &["core", "io", "slam", "ray", "morpho"]),
     ("foresee-record", &["core", "io", "lidar", "sim", "viz"]),
     ("foresee-nav", &["core", "io", "lidar", "sim", "record", "sogm", "risk", "plan", "viz"]),
+    ("foresee-ros", &["core", "io"]),
     ("foresee-export", &["core", "io", "record", "sogm"]),
     (
         "foresee",
         &[
             "core", "io", "lidar", "sim", "record", "slam", "ray", "morpho", "annotate", "net", "sogm", "risk", "plan",
-            "nav", "export", "viz",
+            "nav", "export", "ros", "viz",
         ],
     ),
 ];

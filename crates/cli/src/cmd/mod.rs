@@ -6,6 +6,7 @@ pub mod dataset;
 pub mod demo;
 pub mod export;
 pub mod export_mcap;
+pub mod import;
 pub mod lifelong;
 pub mod nav;
 pub mod net;
