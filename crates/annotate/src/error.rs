@@ -62,32 +62,35 @@ pub enum AnnotateError {
         reason: String,
     },
     /// PointMap refused a frame.
-    #[error("session '{session}': frame {frame}: PointMap: {source}")]
+    #[error("session '{session}': frame {frame}: PointMap: {cause}")]
     Slam {
         /// The session.
         session: String,
         /// The frame file (or the step when not a frame).
         frame: String,
-        /// The error.
-        source: foresee_slam::SlamError,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: foresee_slam::SlamError,
     },
     /// PointRay refused a frame or the map.
-    #[error("session '{session}': {frame}: PointRay: {source}")]
+    #[error("session '{session}': {frame}: PointRay: {cause}")]
     Ray {
         /// The session.
         session: String,
         /// The frame file (or "map").
         frame: String,
-        /// The error.
-        source: foresee_ray::RayError,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: foresee_ray::RayError,
     },
     /// A morphology step failed.
-    #[error("{step}: morphology: {source}")]
+    #[error("{step}: morphology: {cause}")]
     Morpho {
         /// Which step.
         step: String,
-        /// The error.
-        source: foresee_morpho::MorphoError,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: foresee_morpho::MorphoError,
     },
     /// No map to annotate with.
     #[error(
@@ -132,17 +135,18 @@ pub enum AnnotateError {
         min: f32,
     },
     /// A file or folder operation failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The path.
         path: PathBuf,
-        /// The error.
-        source: std::io::Error,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
 }
 
 /// `map_err` helper for I/O on a path.
 pub(crate) fn io_err(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> AnnotateError {
     let path = path.into();
-    move |source| AnnotateError::Io { path, source }
+    move |cause| AnnotateError::Io { path, cause }
 }

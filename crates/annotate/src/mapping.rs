@@ -146,7 +146,7 @@ fn ray_map(
     tick: Tick<'_>,
 ) -> Result<Vec<f32>, AnnotateError> {
     let mut ray = PointRay::new(cfg.ray.clone(), &cloud.points, &cloud.normals, cfg.slam.map.voxel_m)
-        .map_err(|source| AnnotateError::Ray { session: name.to_string(), frame: "map".into(), source })?;
+        .map_err(|cause| AnnotateError::Ray { session: name.to_string(), frame: "map".into(), cause })?;
     let mut occ = ray.new_occupancy();
     passes::raytrace(inputs, poses, &mut ray, &mut occ, cfg.ray_every_frames, tick)?;
     Ok(free_ratios(&occ, cfg.ray.n_min))
@@ -154,7 +154,7 @@ fn ray_map(
 
 fn ground_mask(cloud: &Cloud, cfg: &MapBuildConfig) -> Result<Vec<bool>, AnnotateError> {
     flat_ground(&cloud.points, &vec![true; cloud.points.len()], cfg.ground_max_abs_z_m, cfg.ground_clearance_m)
-        .map_err(|source| AnnotateError::Morpho { step: "map ground".into(), source })
+        .map_err(|cause| AnnotateError::Morpho { step: "map ground".into(), cause })
 }
 
 /// Builds (or, when it exists, skips) the map. `progress` gets one event per frame of each stage.

@@ -61,7 +61,7 @@ pub fn localize(
     let name = inputs.name().to_string();
     let slam_err = |frame: String| {
         let name = name.clone();
-        move |source| AnnotateError::Slam { session: name, frame, source }
+        move |cause| AnnotateError::Slam { session: name, frame, cause }
     };
     let odom = inputs.odometry.as_ref().map(|o| inputs.to_sensor(o));
     let mut pm = PointMap::new_localization(cfg.clone(), map, initial_pose(inputs), secondary)
@@ -119,7 +119,7 @@ pub fn slam(
     let name = inputs.name().to_string();
     let slam_err = |frame: String| {
         let name = name.clone();
-        move |source| AnnotateError::Slam { session: name, frame, source }
+        move |cause| AnnotateError::Slam { session: name, frame, cause }
     };
     let odom = inputs.odometry.as_ref().map(|o| inputs.to_sensor(o));
     let mut pm = PointMap::new_slam_at(cfg.clone(), initial_pose(inputs)).map_err(slam_err("start".into()))?;
@@ -172,20 +172,20 @@ pub fn map_from_trajectory(
     tick: Tick<'_>,
 ) -> Result<(Vec<FramePose>, Map), AnnotateError> {
     let name = inputs.name().to_string();
-    let mut b = MapBuilder::new(cfg).map_err(|source| AnnotateError::Slam {
+    let mut b = MapBuilder::new(cfg).map_err(|cause| AnnotateError::Slam {
         session: name.clone(),
         frame: "start".into(),
-        source,
+        cause,
     })?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut reader = PlyReader::new();
     let mut spans = Vec::with_capacity(inputs.frames.len());
     for (i, entry) in inputs.frames.iter().enumerate() {
         let cloud = inputs.read_frame(&mut reader, i)?;
-        b.add_frame(&cloud, entry.stamp, traj, &mut rng).map_err(|source| AnnotateError::Slam {
+        b.add_frame(&cloud, entry.stamp, traj, &mut rng).map_err(|cause| AnnotateError::Slam {
             session: name.clone(),
             frame: entry.path.display().to_string(),
-            source,
+            cause,
         })?;
         spans.push(time_span(&cloud));
         tick(i + 1);
@@ -219,10 +219,10 @@ pub fn raytrace(
             || order.get(k + 1).map(|&j| inputs.read_frame(&mut reader, j)),
         );
         next = pre;
-        res.map_err(|source| AnnotateError::Ray {
+        res.map_err(|cause| AnnotateError::Ray {
             session: inputs.name().to_string(),
             frame: inputs.frames[i].path.display().to_string(),
-            source,
+            cause,
         })?;
         tick(i + 1);
     }

@@ -220,7 +220,7 @@ impl LoadedMap {
         let labels: Vec<Label> =
             labels.into_iter().map(|l| if l == Label::Ground { l } else { Label::Permanent }).collect();
         let trees = MapTrees::new(&points, &labels, cfg)
-            .map_err(|source| AnnotateError::Morpho { step: format!("map {}", path.display()), source })?;
+            .map_err(|cause| AnnotateError::Morpho { step: format!("map {}", path.display()), cause })?;
         Ok(LoadedMap { name, path, points, normals, scores, labels, limits: read_limits(dataset)?, trees })
     }
 
@@ -428,7 +428,7 @@ fn run_session(
     let t0 = Instant::now();
     let morpho = |step: &str| {
         let step = format!("session '{name}': {step}");
-        move |source| AnnotateError::Morpho { step, source }
+        move |cause| AnnotateError::Morpho { step, cause }
     };
     let secondary = aligned.secondary.as_ref().map(|m| (m.points(), m.normals(), m.scores()));
     let (sec_pts, sec_nrm, sec_sc) = secondary.unwrap_or((&[], &[], &[]));
@@ -468,7 +468,7 @@ fn run_session(
         let rp: Vec<[f32; 3]> = ray_idx.iter().map(|&i| points[i]).collect();
         let rn: Vec<[f32; 3]> = ray_idx.iter().map(|&i| normals[i]).collect();
         let mut ray = PointRay::new(cfg.ray.clone(), &rp, &rn, cfg.ray_voxel_m)
-            .map_err(|source| AnnotateError::Ray { session: name.clone(), frame: "buffer".into(), source })?;
+            .map_err(|cause| AnnotateError::Ray { session: name.clone(), frame: "buffer".into(), cause })?;
         let mut occ = ray.new_occupancy();
         passes::raytrace(&inputs, &aligned.poses, &mut ray, &mut occ, cfg.ray_every_frames, &|d| ev(Stage::Ray, d, n))?;
         let mut rl = classify(&occ, cfg.ray.n_min, cfg);
@@ -569,7 +569,7 @@ fn run_session(
         stage_s: st,
     };
     let text = serde_json::to_string_pretty(&report)
-        .map_err(|e| AnnotateError::Io { path: ann.join(SUMMARY), source: std::io::Error::other(e) })?;
+        .map_err(|e| AnnotateError::Io { path: ann.join(SUMMARY), cause: std::io::Error::other(e) })?;
     let summary = ann.join(SUMMARY);
     foresee_io::atomic::write_bytes_atomic(&summary, text.as_bytes()).map_err(io_err(&summary))?;
     dirs.commit()?;

@@ -304,7 +304,7 @@ pub fn run_navigation(
     let planner =
         LocalPlanner::new(setup.method.planner_config(&cfg.planner, &cfg.no_preds_teb)).map_err(NavError::Planner)?;
     let mut srm =
-        SrmComputer::new(setup.method.srm_config(&cfg.srm)).map_err(|source| NavError::Risk { frame: 0, source })?;
+        SrmComputer::new(setup.method.srm_config(&cfg.srm)).map_err(|cause| NavError::Risk { frame: 0, cause })?;
     let trace = setup.record_trace.then(|| RunTrace {
         world: world.name.clone(),
         seed: setup.seed,
@@ -403,7 +403,7 @@ pub fn run_navigation(
             &mut cloud,
             &mut scratch,
         )
-        .map_err(|source| NavError::Scan { frame: k, source })?;
+        .map_err(|cause| NavError::Scan { frame: k, cause })?;
         nav.outcome.timings.lidar_s += clock.elapsed().as_secs_f64();
         let clock = Instant::now();
         let truth0 = snapshots[0].world_from_base;
@@ -432,7 +432,7 @@ pub fn run_navigation(
         if let Some(mut sogm) = sogm {
             setup.method.truncate(&mut sogm);
             let clock = Instant::now();
-            let map = srm.compute(&sogm).map_err(|source| NavError::Risk { frame: k, source })?;
+            let map = srm.compute(&sogm).map_err(|cause| NavError::Risk { frame: k, cause })?;
             nav.delay.push(t0, map);
             nav.outcome.timings.srm_s += clock.elapsed().as_secs_f64();
         }

@@ -20,23 +20,25 @@ pub enum NavError {
     #[error(transparent)]
     World(#[from] foresee_sim::WorldError),
     /// The lidar failed on a frame.
-    #[error("lidar frame {frame}: {source}")]
+    #[error("lidar frame {frame}: {cause}")]
     Scan {
         /// Frame index.
         frame: usize,
-        /// The error.
-        source: foresee_lidar::ScanError,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: foresee_lidar::ScanError,
     },
     /// The SRM rejected a SOGM.
-    #[error("SRM at frame {frame}: {source}")]
+    #[error("SRM at frame {frame}: {cause}")]
     Risk {
         /// Frame index.
         frame: usize,
-        /// The error.
-        source: foresee_risk::RiskError,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: foresee_risk::RiskError,
     },
     /// The global planner found no path.
-    #[error("global path to waypoint {waypoint} ({x:.2}, {y:.2}): {source}")]
+    #[error("global path to waypoint {waypoint} ({x:.2}, {y:.2}): {cause}")]
     GlobalPath {
         /// Tour waypoint index.
         waypoint: usize,
@@ -44,8 +46,9 @@ pub enum NavError {
         x: f64,
         /// Waypoint y, m.
         y: f64,
-        /// The planner's error.
-        source: foresee_plan::PlanError,
+        /// The planner's error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: foresee_plan::PlanError,
     },
     /// The planner configuration is invalid.
     #[error("planner: {0}")]
@@ -60,12 +63,13 @@ pub enum NavError {
         method: String,
     },
     /// Reading or writing a file.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The error.
-        source: std::io::Error,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
     /// A JSON file could not be encoded or decoded.
     #[error("{path}: {reason}")]

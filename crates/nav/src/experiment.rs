@@ -215,7 +215,7 @@ fn json_err(path: &Path, e: impl std::fmt::Display) -> NavError {
 fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<String, NavError> {
     let text = serde_json::to_string_pretty(value).map_err(|e| json_err(path, e))?;
     foresee_io::atomic::write_bytes_atomic(path, text.as_bytes())
-        .map_err(|source| NavError::Io { path: path.to_path_buf(), source })?;
+        .map_err(|cause| NavError::Io { path: path.to_path_buf(), cause })?;
     Ok(text)
 }
 
@@ -388,7 +388,7 @@ pub fn run_experiment_with(
 /// Loads the results stored in `dir` by an earlier [`run_experiment`] (finished runs only).
 pub fn load_results(dir: &Path) -> Result<ExperimentResults, NavError> {
     let path = dir.join("experiment.json");
-    let text = std::fs::read_to_string(&path).map_err(|source| NavError::Io { path: path.clone(), source })?;
+    let text = std::fs::read_to_string(&path).map_err(|cause| NavError::Io { path: path.clone(), cause })?;
     let cfg: ExperimentConfig = serde_json::from_str(&text).map_err(|e| json_err(&path, e))?;
     let nav = cfg.resolved_nav();
     let mut runs = Vec::new();
@@ -414,10 +414,10 @@ pub fn render_stored_trace(
     opts: &crate::replay::ReplayOptions,
 ) -> Result<(), NavError> {
     let path = dir.join("experiment.json");
-    let text = std::fs::read_to_string(&path).map_err(|source| NavError::Io { path: path.clone(), source })?;
+    let text = std::fs::read_to_string(&path).map_err(|cause| NavError::Io { path: path.clone(), cause })?;
     let cfg: ExperimentConfig = serde_json::from_str(&text).map_err(|e| json_err(&path, e))?;
     let tpath = trace_path(dir, method, run);
-    let text = std::fs::read_to_string(&tpath).map_err(|source| NavError::Io { path: tpath.clone(), source })?;
+    let text = std::fs::read_to_string(&tpath).map_err(|cause| NavError::Io { path: tpath.clone(), cause })?;
     let trace: RunTrace = serde_json::from_str(&text).map_err(|e| json_err(&tpath, e))?;
     let world = cfg.load_world()?.instantiate_with(trace.seed, &cfg.resolved_nav().sim.flow)?;
     crate::replay::render_trace_gif(&trace, &world, out, opts)

@@ -66,7 +66,7 @@ impl GlobalPlanner {
             }
             Err(e) => Err(e),
         }
-        .map_err(|source| NavError::GlobalPath { waypoint: index, x: to[0], y: to[1], source })
+        .map_err(|cause| NavError::GlobalPath { waypoint: index, x: to[0], y: to[1], cause })
     }
 
     /// The length of the tour `start → waypoints…` along A* paths, m.

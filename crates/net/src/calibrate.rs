@@ -207,9 +207,9 @@ impl Calibration {
     pub fn save(&self, path: &Path) -> Result<()> {
         let path = path.to_path_buf();
         let text =
-            serde_json::to_string_pretty(self).map_err(|source| NetError::Metadata { path: path.clone(), source })?;
+            serde_json::to_string_pretty(self).map_err(|cause| NetError::Metadata { path: path.clone(), cause })?;
         foresee_io::atomic::write_bytes_atomic(&path, text.as_bytes())
-            .map_err(|source| NetError::Io { path: path.clone(), source })?;
+            .map_err(|cause| NetError::Io { path: path.clone(), cause })?;
         Ok(())
     }
 
@@ -221,9 +221,9 @@ impl Calibration {
     /// [`Calibration::load`], also returning the file's bytes (to fingerprint what was read).
     pub fn load_with_bytes(path: &Path, steps: usize) -> Result<(Calibration, Vec<u8>)> {
         let path = path.to_path_buf();
-        let bytes = std::fs::read(&path).map_err(|source| NetError::Io { path: path.clone(), source })?;
+        let bytes = std::fs::read(&path).map_err(|cause| NetError::Io { path: path.clone(), cause })?;
         let c: Calibration =
-            serde_json::from_slice(&bytes).map_err(|source| NetError::Metadata { path: path.clone(), source })?;
+            serde_json::from_slice(&bytes).map_err(|cause| NetError::Metadata { path: path.clone(), cause })?;
         c.validate(&path, steps)?;
         Ok((c, bytes))
     }

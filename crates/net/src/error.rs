@@ -79,20 +79,22 @@ pub enum NetError {
         reason: String,
     },
     /// Reading or writing a checkpoint file failed.
-    #[error("checkpoint I/O on {path}: {source}")]
+    #[error("checkpoint I/O on {path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
+        /// The underlying error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
     /// The checkpoint metadata could not be parsed or written.
-    #[error("checkpoint metadata {path}: {source}")]
+    #[error("checkpoint metadata {path}: {cause}")]
     Metadata {
         /// The file.
         path: PathBuf,
-        /// The underlying error.
-        source: serde_json::Error,
+        /// The underlying error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: serde_json::Error,
     },
     /// A calibration file that does not fit the network it is used with.
     #[error("calibration {path}: {reason}")]

@@ -105,7 +105,7 @@ pub fn predict_session(
         let mut sogm = p.now.clone();
         sogm.extend_from_slice(&p.future);
         let w = |dir: &str, path: PathBuf, r: std::io::Result<()>| {
-            r.map_err(|source| DataError::Io { path: opts.out.join(dir).join(path), source })
+            r.map_err(|cause| DataError::Io { path: opts.out.join(dir).join(path), cause })
         };
         w(
             "sogm",

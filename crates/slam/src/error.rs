@@ -16,12 +16,13 @@ pub enum SlamError {
         min: usize,
     },
     /// An optional field of the input cloud has the wrong length.
-    #[error("frame {frame_index}: invalid cloud: {source}")]
+    #[error("frame {frame_index}: invalid cloud: {cause}")]
     InvalidCloud {
         /// Index of the frame.
         frame_index: usize,
-        /// The inconsistency.
-        source: foresee_core::CloudError,
+        /// The inconsistency (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: foresee_core::CloudError,
     },
     /// After preprocessing, no point has a usable normal.
     #[error("frame {frame_index}: no point with a valid normal after preprocessing")]

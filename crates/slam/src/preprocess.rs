@@ -128,7 +128,7 @@ impl Preprocessor {
     ) -> Result<PreparedFrame, SlamError> {
         let t0 = Instant::now();
         match cloud.validate() {
-            Err(e @ CloudError::FieldLength { .. }) => return Err(SlamError::InvalidCloud { frame_index, source: e }),
+            Err(e @ CloudError::FieldLength { .. }) => return Err(SlamError::InvalidCloud { frame_index, cause: e }),
             Err(CloudError::NonFinite { .. }) | Ok(()) => {}
         }
         self.collect_valid(cloud, cfg);

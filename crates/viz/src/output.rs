@@ -7,12 +7,13 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {
     /// File system error.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The error.
-        source: std::io::Error,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
     /// Encoder error.
     #[error("{path}: cannot encode: {reason}")]
@@ -39,7 +40,7 @@ fn tmp_of(path: &Path) -> PathBuf {
 
 fn finish(path: &Path, tmp: &Path, result: Result<(), VizError>) -> Result<(), VizError> {
     match result
-        .and_then(|()| std::fs::rename(tmp, path).map_err(|source| VizError::Io { path: path.to_path_buf(), source }))
+        .and_then(|()| std::fs::rename(tmp, path).map_err(|cause| VizError::Io { path: path.to_path_buf(), cause }))
     {
         Ok(()) => Ok(()),
         Err(e) => {
@@ -51,7 +52,7 @@ fn finish(path: &Path, tmp: &Path, result: Result<(), VizError>) -> Result<(), V
 
 fn create_parent(path: &Path) -> Result<(), VizError> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|source| VizError::Io { path: parent.to_path_buf(), source })?;
+        std::fs::create_dir_all(parent).map_err(|cause| VizError::Io { path: parent.to_path_buf(), cause })?;
     }
     Ok(())
 }
@@ -62,7 +63,7 @@ pub fn save_png(path: &Path, canvas: &Canvas) -> Result<(), VizError> {
     let tmp = tmp_of(path);
     let result = (|| {
         let enc_err = |e: png::EncodingError| VizError::Encode { path: path.to_path_buf(), reason: e.to_string() };
-        let file = std::fs::File::create(&tmp).map_err(|source| VizError::Io { path: tmp.clone(), source })?;
+        let file = std::fs::File::create(&tmp).map_err(|cause| VizError::Io { path: tmp.clone(), cause })?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(file), canvas.width(), canvas.height());
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
@@ -93,7 +94,7 @@ pub fn save_gif(path: &Path, frames: &[Canvas], delay_cs: u16) -> Result<(), Viz
     let tmp = tmp_of(path);
     let result = (|| {
         let enc_err = |e: gif::EncodingError| VizError::Encode { path: path.to_path_buf(), reason: e.to_string() };
-        let file = std::fs::File::create(&tmp).map_err(|source| VizError::Io { path: tmp.clone(), source })?;
+        let file = std::fs::File::create(&tmp).map_err(|cause| VizError::Io { path: tmp.clone(), cause })?;
         let mut enc = gif::Encoder::new(std::io::BufWriter::new(file), w as u16, h as u16, &[]).map_err(enc_err)?;
         enc.set_repeat(gif::Repeat::Infinite).map_err(enc_err)?;
         for f in frames {

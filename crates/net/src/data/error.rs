@@ -57,12 +57,13 @@ pub enum DataError {
         reason: String,
     },
     /// A file-system error.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file or folder.
         path: PathBuf,
-        /// The error.
-        source: std::io::Error,
+        /// The error (in the message, not a `source()`, so that a printed error chain
+        /// names it once).
+        cause: std::io::Error,
     },
     /// An invalid training, data or evaluation option.
     #[error("invalid option `{field}`: {reason}")]
@@ -99,5 +100,36 @@ pub type DataResult<T> = std::result::Result<T, DataError>;
 
 /// `map_err` helper for I/O on `path`.
 pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> DataError + '_ {
-    move |source| DataError::Io { path: path.to_path_buf(), source }
+    move |cause| DataError::Io { path: path.to_path_buf(), cause }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The message of `e` and of every `source()` below it joined by ": ", as anyhow prints an
+    /// error chain with `{:#}`.
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut parts = vec![e.to_string()];
+        let mut next = e.source();
+        while let Some(cause) = next {
+            parts.push(cause.to_string());
+            next = cause.source();
+        }
+        parts.join(": ")
+    }
+
+    #[test]
+    fn an_io_error_is_named_once_in_a_printed_error_chain() {
+        let path = std::path::Path::new("/nonexistent/foresee/actors.csv");
+        let e = std::fs::read_to_string(path).map_err(io_err(path)).unwrap_err();
+        assert!(matches!(&e, DataError::Io { .. }), "{e}");
+        let printed = chain(&e);
+        assert!(printed.contains("/nonexistent/foresee/actors.csv"), "{printed}");
+        assert_eq!(printed.matches("(os error").count(), 1, "{printed}");
+        // the same through the model's checkpoint errors
+        let e = DataError::from(NetError::Io { path: path.to_path_buf(), cause: std::io::Error::from_raw_os_error(2) });
+        let printed = chain(&e);
+        assert_eq!(printed.matches("(os error").count(), 1, "{printed}");
+    }
 }
