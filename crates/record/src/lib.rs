@@ -24,5 +24,6 @@ pub mod session;
 pub mod world_file;
 
 pub use session::{
-    DiskEstimate, MAX_DURATION_S, RecordError, RecordOptions, RecordSummary, SessionKind, check_space, record_session,
+    DiskEstimate, MAX_DURATION_S, PlanEvent, PlannedSession, RecordError, RecordOptions, RecordSummary, SessionKind,
+    check_space, record_plan, record_session,
 };

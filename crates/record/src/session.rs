@@ -390,6 +390,70 @@ pub fn check_space(root: &std::path::Path, estimate: DiskEstimate) -> Result<(),
     }
 }
 
+/// One session of a [`record_plan`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannedSession {
+    /// Mapping, refinement or crowd.
+    pub kind: SessionKind,
+    /// The run seed; the furniture seed too (the mapping session fixes the map's furniture,
+    /// the others move it).
+    pub seed: u64,
+    /// Duration, s.
+    pub duration_s: f64,
+}
+
+/// What [`record_plan`] reports while it works.
+#[derive(Debug, Clone, Copy)]
+pub enum PlanEvent<'a> {
+    /// A session starts (`name`, its place in the plan).
+    Start {
+        /// Session name.
+        name: &'a str,
+        /// The planned session.
+        session: &'a PlannedSession,
+    },
+    /// Frames recorded of the current session.
+    Frames {
+        /// Done.
+        done: usize,
+        /// In all.
+        total: usize,
+    },
+    /// The session is recorded, or was there already (`summary.recorded` false).
+    Done {
+        /// The planned session.
+        session: &'a PlannedSession,
+        /// What was recorded.
+        summary: &'a RecordSummary,
+    },
+}
+
+/// Records the sessions of `plan` in `world` into `dataset` in order, each skipped when it
+/// is recorded already: the options of each come from [`RecordOptions::new`] with the furniture
+/// seed set to the run seed, then `adjust` (e.g. a crowd density). Returns the summaries in
+/// plan order.
+pub fn record_plan(
+    dataset: &Dataset,
+    world_name: &str,
+    world: &World,
+    plan: &[PlannedSession],
+    adjust: &dyn Fn(&mut RecordOptions),
+    events: &mut dyn FnMut(PlanEvent<'_>),
+) -> Result<Vec<RecordSummary>, RecordError> {
+    let mut out = Vec::with_capacity(plan.len());
+    for p in plan {
+        let mut opts = RecordOptions::new(world_name, world.clone(), p.kind, p.seed, p.duration_s);
+        opts.furniture_seed = p.seed;
+        adjust(&mut opts);
+        let name = opts.session_name();
+        events(PlanEvent::Start { name: &name, session: p });
+        let summary = record_session(dataset, &opts, &mut |done, total| events(PlanEvent::Frames { done, total }))?;
+        events(PlanEvent::Done { session: p, summary: &summary });
+        out.push(summary);
+    }
+    Ok(out)
+}
+
 /// Records a session into `dataset`, calling `progress(done, total)` after each frame.
 /// A complete session of the same name is left as it is (`recorded: false`).
 pub fn record_session(

@@ -120,3 +120,53 @@ fn mapping_session_has_no_people_and_bad_options_are_named() {
     let err = record_session(&ds, &bad, &mut |_, _| {}).unwrap_err().to_string();
     assert!(err.contains("density"), "{err}");
 }
+
+#[test]
+fn a_plan_records_in_order_with_its_adjustment_then_skips() {
+    use foresee_record::{PlanEvent, PlannedSession, record_plan};
+    let dir = tempfile::tempdir().unwrap();
+    let ds = Dataset::create(dir.path()).unwrap();
+    let world = builtin_world("hall").unwrap();
+    let plan = [
+        PlannedSession { kind: SessionKind::Mapping, seed: 3, duration_s: 0.2 },
+        PlannedSession { kind: SessionKind::Crowd, seed: 4, duration_s: 0.3 },
+    ];
+    let adjust = |o: &mut RecordOptions| {
+        o.warmup_s = 0.0;
+        if o.kind == SessionKind::Crowd {
+            o.density_per_m2 = Some(0.05);
+        }
+    };
+    let mut log = Vec::new();
+    let first = record_plan(&ds, "hall", &world, &plan, &adjust, &mut |e| {
+        log.push(match e {
+            PlanEvent::Start { name, .. } => format!("start {name}"),
+            PlanEvent::Frames { done, total } => format!("{done}/{total}"),
+            PlanEvent::Done { summary, .. } => format!("done {}", summary.recorded),
+        })
+    })
+    .unwrap();
+    assert_eq!(first.len(), 2);
+    let names: Vec<&str> = first.iter().map(|s| s.session.as_str()).collect();
+    assert_eq!(
+        log,
+        [
+            format!("start {}", names[0]),
+            "1/2".into(),
+            "2/2".into(),
+            "done true".into(),
+            format!("start {}", names[1]),
+            "1/3".into(),
+            "2/3".into(),
+            "3/3".into(),
+            "done true".into()
+        ]
+    );
+    // the adjustment reached the crowd session: its recorded options say so
+    let toml = std::fs::read_to_string(ds.session(names[1]).unwrap().sim_dir().join("session.toml")).unwrap();
+    assert!(toml.contains("density_per_m2 = 0.05"), "{toml}");
+    // a second run skips both
+    let again = record_plan(&ds, "hall", &world, &plan, &adjust, &mut |_| {}).unwrap();
+    assert!(again.iter().all(|s| !s.recorded));
+    assert_eq!(again.iter().map(|s| s.session.as_str()).collect::<Vec<_>>(), names);
+}

@@ -20,7 +20,7 @@ use clap::Args;
 use foresee_io::Dataset;
 use foresee_io::stats::{SessionStats, dataset_stats};
 use foresee_record::render::{RenderOptions, SessionView};
-use foresee_record::{RecordOptions, SessionKind, record_session};
+use foresee_record::{PlannedSession, SessionKind};
 use foresee_sim::builtin_world;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -653,34 +653,16 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let _lock = super::lock_writer(&a.out)?;
     let dataset = Dataset::create(&root)?;
     let world = builtin_world("atrium")?;
-    let mut sessions: Vec<(SessionKind, u64, f64)> = vec![(SessionKind::Mapping, 1, plan.mapping_s)];
-    sessions.extend(plan.refine.iter().map(|&(s, d)| (SessionKind::Refinement, s, d)));
-    sessions.extend(plan.crowds.iter().map(|&(s, d)| (SessionKind::Crowd, s, d)));
+    let planned = |kind, seed, duration_s| PlannedSession { kind, seed, duration_s };
+    let mut sessions = vec![planned(SessionKind::Mapping, 1, plan.mapping_s)];
+    sessions.extend(plan.refine.iter().map(|&(s, d)| planned(SessionKind::Refinement, s, d)));
+    sessions.extend(plan.crowds.iter().map(|&(s, d)| planned(SessionKind::Crowd, s, d)));
 
     println!("foresee demo → {}", a.out.display());
     timer.stage(1, &format!("recording {} sessions in the Atrium (mapping, refinement, crowds)", sessions.len()));
-    let mut crowd_names = Vec::new();
-    for (kind, seed, duration) in sessions {
-        let mut opts = RecordOptions::new("atrium", world.clone(), kind, seed, duration);
-        // The mapping session fixes the furniture of the map; the others move it.
-        opts.furniture_seed = seed;
-        let name = opts.session_name();
-        let bar = progress::bar(a.quiet, 0, &format!("  {name} ({kind:?})"), "frames");
-        let s = record_session(&dataset, &opts, &mut |done, total| {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-        })?;
-        bar.finish_and_clear();
-        if s.recorded {
-            println!("  {name} {kind:?}: {} frames, {} people (recorded)", s.frames, s.actors);
-        } else {
-            // a skipped session's crowd size is not read back: say only what is known
-            println!("  {name} {kind:?}: {} frames (exists, skipped)", s.frames);
-        }
-        if kind == SessionKind::Crowd {
-            crowd_names.push(name);
-        }
-    }
+    let recorded = super::record_sessions(&dataset, "atrium", &world, &sessions, &|_| {}, "", a.quiet)?;
+    let crowd_names: Vec<String> =
+        sessions.iter().zip(recorded).filter(|(p, _)| p.kind == SessionKind::Crowd).map(|(_, s)| s.session).collect();
 
     timer.stage(2, "dataset table (paper Tables II–III columns)");
     let stats = dataset_stats(&dataset)?;

@@ -19,7 +19,7 @@ use foresee_net::data::SessionData;
 use foresee_net::eval::{SogmReport, eval_frames, evaluate};
 use foresee_net::predict::data_config_of;
 use foresee_net::train_config::TrainConfig;
-use foresee_record::{RecordOptions, SessionKind, record_session};
+use foresee_record::{PlannedSession, RecordOptions, SessionKind};
 use foresee_sim::builtin_world;
 use serde::{Deserialize, Serialize};
 
@@ -254,35 +254,30 @@ struct Prepared {
 fn prepare(src: &Source, root: &Path, quiet: bool) -> Result<Prepared> {
     let dataset = Dataset::create(root)?;
     let world = builtin_world(src.world)?;
-    let mut plan: Vec<(SessionKind, u64, f64)> = vec![(SessionKind::Mapping, src.seed, src.mapping_s)];
-    plan.extend(src.refine_s.iter().enumerate().map(|(i, &d)| (SessionKind::Refinement, src.seed + 1 + i as u64, d)));
-    plan.extend(src.crowd_s.iter().enumerate().map(|(i, &d)| (SessionKind::Crowd, src.seed + 10 + i as u64, d)));
+    let planned = |kind, seed, duration_s| PlannedSession { kind, seed, duration_s };
+    let mut plan = vec![planned(SessionKind::Mapping, src.seed, src.mapping_s)];
+    plan.extend(
+        src.refine_s.iter().enumerate().map(|(i, &d)| planned(SessionKind::Refinement, src.seed + 1 + i as u64, d)),
+    );
+    plan.extend(src.crowd_s.iter().enumerate().map(|(i, &d)| planned(SessionKind::Crowd, src.seed + 10 + i as u64, d)));
     if let Some(v) = src.val_s {
-        plan.push((SessionKind::Crowd, src.seed + 30, v));
+        plan.push(planned(SessionKind::Crowd, src.seed + 30, v));
     }
-    let (mut mapping, mut crowds) = (String::new(), Vec::new());
-    for (kind, seed, duration) in plan {
-        let mut opts = RecordOptions::new(src.world, world.clone(), kind, seed, duration);
-        opts.furniture_seed = seed;
-        if kind == SessionKind::Crowd {
+    let adjust = |opts: &mut RecordOptions| {
+        if opts.kind == SessionKind::Crowd {
             opts.density_per_m2 = Some(src.density);
             let c = &mut opts.sim.crowd;
             c.max_speed_mean_mps *= src.speed_factor;
             c.max_speed_clamp_mps[1] *= src.speed_factor;
         }
-        let name = opts.session_name();
-        let bar = progress::bar(quiet, 0, &format!("  {} {name} ({kind:?})", src.key), "frames");
-        let s = record_session(&dataset, &opts, &mut |done, total| {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-        })?;
-        bar.finish_and_clear();
-        if s.recorded {
-            println!("  {} {name} {kind:?}: {} frames, {} people", src.key, s.frames, s.actors);
-        }
-        match kind {
-            SessionKind::Mapping => mapping = name,
-            SessionKind::Crowd => crowds.push(name),
+    };
+    let recorded =
+        super::record_sessions(&dataset, src.world, &world, &plan, &adjust, &format!("{} ", src.key), quiet)?;
+    let (mut mapping, mut crowds) = (String::new(), Vec::new());
+    for (p, s) in plan.iter().zip(recorded) {
+        match p.kind {
+            SessionKind::Mapping => mapping = s.session,
+            SessionKind::Crowd => crowds.push(s.session),
             SessionKind::Refinement => {}
         }
     }
