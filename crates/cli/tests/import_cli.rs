@@ -99,3 +99,50 @@ fn import_errors_name_the_topic_and_leave_no_root() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// The whole trip through the outside tool: a simulated session written as a bag by Debian's
+/// python3-rosbag (`scripts/make_bag_fixture.py --from-session`, lz4 chunks) imports to the
+/// same frame files, byte for byte, under the same name. `.ci/run` installs python3-rosbag;
+/// where `/usr/bin/python3` cannot import it, the test says so and checks nothing.
+#[test]
+fn a_recorded_session_round_trips_through_python3_rosbag() {
+    let python = Path::new("/usr/bin/python3");
+    let has_rosbag = python.exists()
+        && Command::new(python)
+            .args(["-c", "import rosbag, rospy, sensor_msgs, nav_msgs"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+    if !has_rosbag {
+        println!("/usr/bin/python3 has no rosbag (apt-get install python3-rosbag …): skipped");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (sim, imported) = (dir.path().join("sim"), dir.path().join("imported"));
+    let name = "2022-07-07_07-07-07";
+    run(foresee()
+        .args(["sim", "record", "--world", "atrium", "--kind", "crowd", "--duration", "0.5", "--quiet", "--name", name])
+        .arg("--out")
+        .arg(&sim));
+    let bag = dir.path().join("s.bag");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/make_bag_fixture.py");
+    run(Command::new(python).arg(&script).arg("--from-session").arg(&sim).arg(name).arg(&bag));
+    run(foresee().args(["import", "rosbag"]).arg(&bag).arg("--out").arg(&imported).arg("--quiet"));
+    let frames = |root: &Path| -> Vec<(String, Vec<u8>)> {
+        let dir = root.join("runs").join(name).join("velodyne_frames");
+        let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| {
+                let p = e.unwrap().path();
+                (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap())
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let (a, b) = (frames(&sim), frames(&imported));
+    assert_eq!(a.len(), 5);
+    assert_eq!(a.iter().map(|f| &f.0).collect::<Vec<_>>(), b.iter().map(|f| &f.0).collect::<Vec<_>>());
+    for ((n, x), (_, y)) in a.iter().zip(&b) {
+        assert!(x == y, "{n} differs after the round trip");
+    }
+}
