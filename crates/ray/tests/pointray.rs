@@ -90,12 +90,8 @@ fn counts_do_not_depend_on_thread_count() {
 /// horizontal ray at azimuth 0: hand-made cases for the hit rule, cond_A and cond_B.
 #[test]
 fn hand_made_conditions() {
-    let lidar = Lidar {
-        elevations_deg: (0..11).map(|k| -10.0 + 2.0 * k as f64).collect(),
-        columns: 1440,
-        rotation_hz: 10.0,
-        max_range_m: 60.0,
-    };
+    let elevations_deg: Vec<f64> = (0..11).map(|k| -10.0 + 2.0 * k as f64).collect();
+    let lidar = Lidar::with_rings(&elevations_deg, 1440);
     let wall = Cuboid::fixed([5.0, -20.0, -20.0], [5.2, 20.0, 20.0]);
     let pose = |_t: f64| pose_xy_yaw(0.0, 0.0, 0.0, 0.0);
     let frame = lidar.scan(&[wall], 0.0, &pose);
@@ -129,7 +125,7 @@ fn hand_made_conditions() {
     let derived = RingModel::from_frame(&frame, 0.002, 0.33f32.to_radians()).unwrap();
     assert_eq!(derived.len(), 11);
     let given = RingModel::new(
-        &lidar.elevations_deg.iter().map(|e| (*e as f32).to_radians()).collect::<Vec<_>>(),
+        &elevations_deg.iter().map(|e| (*e as f32).to_radians()).collect::<Vec<_>>(),
         0.33f32.to_radians(),
     )
     .unwrap();

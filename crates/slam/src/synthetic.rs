@@ -1,5 +1,8 @@
-//! Synthetic indoor scenes and spinning-lidar scans for tests and benchmarks (a minimal ray–box
-//! caster; the project's simulator in `foresee-sim` replaces it for closed-loop work).
+//! Synthetic indoor scenes and spinning-lidar scans for tests and benchmarks: the workspace's
+//! one minimal ray–box caster (axis-aligned boxes, some moving at constant velocity, inside a
+//! room), used by SLAM's tests and benchmarks and, through a thin adapter, by PointRay's
+//! (`crates/ray/tests/support/scene.rs`). The simulator's lidar (`foresee-lidar`: solids,
+//! BVH, articulated people) replaces it for recorded sessions.
 
 use foresee_core::{Iso3, PointCloud};
 use nalgebra::{Point3, Vector3};
@@ -29,13 +32,33 @@ impl Aabb {
     }
 }
 
+/// A box moving at constant velocity: `start` shifted by `velocity·t` at scene time `t`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MovingBox {
+    /// The box at t = 0.
+    pub start: Aabb,
+    /// Velocity, m/s.
+    pub velocity: [f64; 3],
+}
+
+impl MovingBox {
+    /// The box at scene time `t_s`.
+    pub fn at(&self, t_s: f64) -> Aabb {
+        let (a, v) = (self.start, self.velocity);
+        Aabb { min: [0, 1, 2].map(|k| a.min[k] + v[k] * t_s), max: [0, 1, 2].map(|k| a.max[k] + v[k] * t_s) }
+    }
+}
+
 /// A room (seen from inside) with solid boxes in it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
-    /// The room; rays end on its inside faces. Its floor should be at z = 0.
+    /// The room; rays end on its inside faces. Its floor should be at z = 0. A room larger than
+    /// the lidar's range leaves only the boxes visible.
     pub room: Aabb,
     /// Obstacles; rays end on their outside faces.
     pub boxes: Vec<Aabb>,
+    /// Moving obstacles.
+    pub moving: Vec<MovingBox>,
 }
 
 impl Scene {
@@ -59,14 +82,21 @@ impl Scene {
                 b([2.0, -7.2, 0.0], [3.1, -6.4, 0.5]),
                 b([-3.0, -7.6, 1.0], [-1.0, -7.2, 2.2]),
             ],
+            moving: Vec::new(),
         }
     }
 
-    /// Distance to the first surface along a unit ray, or `None`.
+    /// Distance to the first surface along a unit ray, or `None` (the moving boxes at t = 0).
     pub fn cast(&self, o: &Point3<f64>, d: &Vector3<f64>, max_range: f64) -> Option<f64> {
+        self.cast_at(0.0, o, d, max_range)
+    }
+
+    /// Distance to the first surface along a unit ray at scene time `t_s`, or `None`.
+    pub fn cast_at(&self, t_s: f64, o: &Point3<f64>, d: &Vector3<f64>, max_range: f64) -> Option<f64> {
         let inv = Vector3::new(1.0 / d.x, 1.0 / d.y, 1.0 / d.z);
         let mut best = self.room.slabs(o, &inv).map(|(_, t1)| t1).unwrap_or(f64::INFINITY);
-        for b in &self.boxes {
+        let moving = self.moving.iter().map(|m| m.at(t_s));
+        for b in self.boxes.iter().copied().chain(moving) {
             if let Some((t0, _)) = b.slabs(o, &inv)
                 && t0 > 1e-6
                 && t0 < best
@@ -91,6 +121,8 @@ pub struct Lidar {
     pub max_range_m: f64,
     /// Gaussian range noise σ, m.
     pub range_noise_m: f64,
+    /// Azimuth of column 0, rad (−π: the first column looks backwards).
+    pub azimuth_offset_rad: f64,
 }
 
 impl Lidar {
@@ -104,7 +136,22 @@ impl Lidar {
         let elevations = (0..rings)
             .map(|i| (lo_deg + (hi_deg - lo_deg) * i as f64 / (rings.max(2) - 1) as f64).to_radians())
             .collect();
-        Lidar { elevations, columns, period_s: 0.1, max_range_m: 40.0, range_noise_m: 0.0 }
+        Lidar {
+            elevations,
+            columns,
+            period_s: 0.1,
+            max_range_m: 40.0,
+            range_noise_m: 0.0,
+            azimuth_offset_rad: -std::f64::consts::PI,
+        }
+    }
+
+    /// Beams at the given elevations (degrees, ascending), 10 Hz, 40 m range, no noise.
+    pub fn from_degrees(elevations_deg: &[f64], columns: usize) -> Self {
+        Lidar {
+            elevations: elevations_deg.iter().map(|e| e.to_radians()).collect(),
+            ..Lidar::uniform(2, 0.0, 1.0, columns)
+        }
     }
 
     /// One revolution starting at `t_start_s` (the frame stamp): firing column `c` happens at
@@ -125,12 +172,12 @@ impl Lidar {
         for col in 0..self.columns {
             let dt = col as f64 / self.columns as f64 * self.period_s;
             let pose = world_from_sensor(t_start_s + dt);
-            let az = 2.0 * std::f64::consts::PI * col as f64 / self.columns as f64 - std::f64::consts::PI;
+            let az = 2.0 * std::f64::consts::PI * col as f64 / self.columns as f64 + self.azimuth_offset_rad;
             for (r, &el) in self.elevations.iter().enumerate() {
                 let d_s = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
                 let d_w = pose.rotation * d_s;
                 let o = Point3::from(pose.translation.vector);
-                let Some(mut range) = scene.cast(&o, &d_w, self.max_range_m) else {
+                let Some(mut range) = scene.cast_at(t_start_s + dt, &o, &d_w, self.max_range_m) else {
                     continue;
                 };
                 if self.range_noise_m > 0.0 {

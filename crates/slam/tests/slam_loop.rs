@@ -207,7 +207,8 @@ fn loop_registration_rejects_a_featureless_corridor() {
     use foresee_slam::synthetic::{Aabb, Scene};
     // a long bare corridor: nothing fixes the position along it, and the shifted second
     // registration lands elsewhere
-    let corridor = Scene { room: Aabb { min: [-200.0, 3.8, 0.0], max: [200.0, 6.2, 3.0] }, boxes: vec![] };
+    let corridor =
+        Scene { room: Aabb { min: [-200.0, 3.8, 0.0], max: [200.0, 6.2, 3.0] }, boxes: vec![], moving: vec![] };
     match out_and_back(&corridor) {
         Err(LoopRejection::Ambiguous(dt, _)) => assert!(dt > 0.01, "{dt}"),
         other => panic!("a corridor must be ambiguous: {other:?}"),

@@ -1,9 +1,12 @@
 //! Synthetic scenes for the PointRay tests and benchmark: axis-aligned boxes (walls, floor,
-//! moving boxes) scanned by an ideal spinning lidar, and maps sampled on box surfaces.
+//! moving boxes) scanned by an ideal spinning lidar (`foresee_slam::synthetic`'s caster), and
+//! maps sampled on box surfaces.
 #![allow(dead_code)]
 
 use foresee_core::{Iso3, PointCloud};
-use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
+use foresee_slam::synthetic;
+use nalgebra::{Translation3, UnitQuaternion};
+use rand::SeedableRng;
 
 /// An axis-aligned box moving at constant velocity: `min + v·t .. max + v·t`.
 #[derive(Debug, Clone, Copy)]
@@ -17,46 +20,31 @@ impl Cuboid {
     pub fn fixed(min: [f64; 3], max: [f64; 3]) -> Cuboid {
         Cuboid { min, max, velocity: [0.0; 3] }
     }
-
-    fn at(&self, t: f64) -> ([f64; 3], [f64; 3]) {
-        ([0, 1, 2].map(|a| self.min[a] + self.velocity[a] * t), [0, 1, 2].map(|a| self.max[a] + self.velocity[a] * t))
-    }
-
-    /// Ray entry distance (slab test), if the ray enters the box in front of the origin.
-    fn hit(&self, t: f64, o: &Point3<f64>, d: &Vector3<f64>) -> Option<f64> {
-        let (lo, hi) = self.at(t);
-        let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
-        for a in 0..3 {
-            let inv = 1.0 / d[a];
-            let (mut ta, mut tb) = ((lo[a] - o[a]) * inv, (hi[a] - o[a]) * inv);
-            if ta > tb {
-                std::mem::swap(&mut ta, &mut tb);
-            }
-            t0 = t0.max(ta);
-            t1 = t1.min(tb);
-        }
-        (t0 <= t1 && t0 > 1e-6).then_some(t0)
-    }
 }
 
-/// An ideal spinning lidar: `columns` firings per turn at `rotation_hz`, rings at `elevations_deg`.
+/// An ideal spinning lidar (no noise, column 0 looking along +x): the workspace's ray–box
+/// caster, `foresee_slam::synthetic`, over boxes with no room around them.
 #[derive(Debug, Clone)]
 pub struct Lidar {
-    pub elevations_deg: Vec<f64>,
-    pub columns: usize,
+    pub inner: synthetic::Lidar,
     pub rotation_hz: f64,
-    pub max_range_m: f64,
 }
 
 impl Lidar {
+    /// Rings at `elevations_deg` (ascending), `columns` firings a turn, 10 Hz, 60 m.
+    pub fn with_rings(elevations_deg: &[f64], columns: usize) -> Lidar {
+        let inner = synthetic::Lidar {
+            max_range_m: 60.0,
+            azimuth_offset_rad: 0.0,
+            ..synthetic::Lidar::from_degrees(elevations_deg, columns)
+        };
+        Lidar { rotation_hz: 1.0 / inner.period_s, inner }
+    }
+
     /// 16 rings from -15° to +15°.
     pub fn vlp16(columns: usize) -> Lidar {
-        Lidar {
-            elevations_deg: (0..16).map(|k| -15.0 + 2.0 * k as f64).collect(),
-            columns,
-            rotation_hz: 10.0,
-            max_range_m: 60.0,
-        }
+        let e: Vec<f64> = (0..16).map(|k| -15.0 + 2.0 * k as f64).collect();
+        Lidar::with_rings(&e, columns)
     }
 
     /// 32 unevenly spaced rings from -25° to +15° (VLP-32C-like: dense near the horizon).
@@ -69,38 +57,28 @@ impl Lidar {
             })
             .collect();
         e.sort_by(f64::total_cmp);
-        Lidar { elevations_deg: e, columns, rotation_hz: 10.0, max_range_m: 60.0 }
+        Lidar::with_rings(&e, columns)
     }
 
     /// Scans the boxes during one turn starting at `t_start_s` (scene time) with the sensor pose
     /// `world_from_sensor(scene time)`. Points are in the sensor frame at their firing time;
     /// `time_s` is relative to `t_start_s`.
     pub fn scan(&self, boxes: &[Cuboid], t_start_s: f64, world_from_sensor: &dyn Fn(f64) -> Iso3) -> PointCloud {
-        let mut cloud = PointCloud::default();
-        let (mut times, mut rings) = (Vec::new(), Vec::new());
-        for c in 0..self.columns {
-            let dt = c as f64 / (self.columns as f64 * self.rotation_hz);
-            let t = t_start_s + dt;
-            let pose = world_from_sensor(t);
-            let az = std::f64::consts::TAU * c as f64 / self.columns as f64;
-            for (r, e) in self.elevations_deg.iter().enumerate() {
-                let e = e.to_radians();
-                let d_s = Vector3::new(e.cos() * az.cos(), e.cos() * az.sin(), e.sin());
-                let (o, d) = (pose * Point3::origin(), pose * d_s);
-                let best = boxes.iter().filter_map(|b| b.hit(t, &o, &d)).fold(f64::INFINITY, f64::min);
-                if best <= self.max_range_m {
-                    let p = d_s * best;
-                    cloud.x.push(p.x as f32);
-                    cloud.y.push(p.y as f32);
-                    cloud.z.push(p.z as f32);
-                    times.push(dt as f32);
-                    rings.push(r as u16);
-                }
-            }
-        }
-        cloud.time_s = Some(times);
-        cloud.ring = Some(rings);
-        cloud
+        let far = 1e4;
+        let scene = synthetic::Scene {
+            room: synthetic::Aabb { min: [-far; 3], max: [far; 3] },
+            boxes: Vec::new(),
+            moving: boxes
+                .iter()
+                .map(|b| synthetic::MovingBox {
+                    start: synthetic::Aabb { min: b.min, max: b.max },
+                    velocity: b.velocity,
+                })
+                .collect(),
+        };
+        // no range noise: the generator never draws from it
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        self.inner.scan(&scene, t_start_s, world_from_sensor, &mut rng)
     }
 }
 
