@@ -300,6 +300,23 @@ impl Session {
     }
 }
 
+/// The session name (`YYYY-MM-DD_HH-MM-SS`, UTC, the UTIn3D naming) of a Unix time in seconds.
+pub fn session_name_of_epoch(epoch_s: i64) -> String {
+    let days = epoch_s.div_euclid(86_400);
+    let secs = epoch_s.rem_euclid(86_400);
+    // civil date from days since 1970-01-01 (proleptic Gregorian, 400-year eras of 146 097 days)
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}-{month:02}-{day:02}_{:02}-{:02}-{:02}", secs / 3600, secs / 60 % 60, secs % 60)
+}
+
 /// `2021-12-10_12-53-37` → `2021-12-10 12:53:37`.
 pub fn parse_session_date(name: &str) -> Option<String> {
     let b = name.as_bytes();

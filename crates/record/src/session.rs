@@ -317,19 +317,7 @@ fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> RecordError + '_
 
 /// `YYYY-MM-DD_HH-MM-SS` of a Unix time (UTC).
 pub fn date_name(epoch_s: i64) -> String {
-    let days = epoch_s.div_euclid(86_400);
-    let secs = epoch_s.rem_euclid(86_400);
-    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}-{m:02}-{d:02}_{:02}-{:02}-{:02}", secs / 3600, secs / 60 % 60, secs % 60)
+    foresee_io::store::session_name_of_epoch(epoch_s)
 }
 
 /// Unix time of a `YYYY-MM-DD_HH-MM-SS` name (UTC), if it is one.
