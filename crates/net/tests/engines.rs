@@ -79,7 +79,10 @@ fn distance(a: &[f32], b: &[f32]) -> f32 {
 /// negatives is identical for nine steps and parts only after. One such distance is a noisy
 /// number (0.05 to 0.15 here), so the bound is twice the larger of the two engines' seed
 /// spreads. An engine that learned differently (another learning rate, a missing gradient)
-/// moves both of its curves away from the other engine's together and fails it.
+/// moves both of its curves away from the other engine's together and fails it. From six
+/// independent initial networks (`loss_windows_over_six_initial_networks`) the two engines'
+/// curves cross: over steps 25–50 the host's is above burn's from three starts and below from
+/// three, and its mean over the six is lower at the end.
 #[test]
 fn first_200_steps_agree() {
     let cfg = TrainConfig { net: NetConfig::tiny(), ..TrainConfig::default() };
@@ -170,4 +173,102 @@ fn resident_trainer_equals_burn_optimiser_and_round_trips() {
     close(&values(&model2), &values(&model), "weights and statistics");
     let avg2 = average2.expect("average");
     close(&values(avg2.model()), &values(average.model()), "average");
+}
+
+/// A diagnostic, not a check (`cargo test --release --test engines -- --ignored --nocapture`):
+/// the two engines' loss curves from six initial networks (network seeds), as means over
+/// windows of 25 steps, and the mean across them of each window. The negatives' seed does not
+/// separate the early trajectories (they are the same for about nine steps); the network's
+/// does, so a difference of the same sign from every start is the engines', not chance's.
+#[test]
+#[ignore]
+fn loss_windows_over_six_initial_networks() {
+    let windows = |l: &[f32]| -> Vec<f32> { (0..l.len() / 25).map(|w| mean(&l[w * 25..][..25])).collect() };
+    for engine in [Engine::Burn, Engine::Host] {
+        let curves: Vec<Vec<f32>> = (0..6)
+            .map(|seed| {
+                let mut net = NetConfig::tiny();
+                net.seed = 42 + seed;
+                let cfg = TrainConfig { net, ..TrainConfig::default() };
+                let data = batches(&cfg);
+                windows(&losses(engine, &cfg, &data, 200, 0))
+            })
+            .collect();
+        for (seed, c) in curves.iter().enumerate() {
+            let text: Vec<String> = c.iter().map(|v| format!("{v:6.3}")).collect();
+            println!("{engine:?} seed {seed}: {}", text.join(" "));
+        }
+        let means: Vec<String> = (0..curves[0].len())
+            .map(|w| format!("{:6.3}", mean(&curves.iter().map(|c| c[w]).collect::<Vec<_>>())))
+            .collect();
+        println!("{engine:?} mean:   {}", means.join(" "));
+    }
+}
+
+/// The host engine's gradients equal burn's not only at initialisation (the host engine's unit
+/// tests) but along a training: after 0, 20, 40 and 60 burn steps, every parameter tensor's
+/// gradient on the same batch and negatives, with the same losses. Measured: the worst
+/// tensor's relative difference is 3e-5 or less.
+#[test]
+fn gradients_agree_along_a_training() {
+    use burn::optim::GradientsParams;
+    use foresee_net::host::HostNet;
+    use foresee_net::loss::sogm_loss;
+    let cfg = TrainConfig { net: NetConfig::tiny(), ..TrainConfig::default() };
+    let data = batches(&cfg);
+    let host = Device::flex();
+    let mut model = cfg.net.init(&host.clone().autodiff()).expect("model");
+    let mut optim = cfg.optim.init();
+    let (times, now) = (cfg.data.times(&cfg.net).len(), cfg.data.merged_frames - 1);
+    for k in 0..61 {
+        let b = &data[k % data.len()];
+        let input = StepInput { pyramid: &b.pyramid, labels_3d: &b.labels, sogm: &b.sogm, times, now };
+        if k % 20 == 0 {
+            let g = cfg.net.grid.size_cells;
+            let steps = cfg.net.propagation.steps;
+            let all = Tensor::<5>::from_data(TensorData::new(b.sogm.clone(), [1, times, 3, g, g]), &model.device());
+            let targets = foresee_net::SogmTargets {
+                labels_3d: b.labels.clone(),
+                now: all.clone().narrow(1, now, 1).reshape([1, 3, g, g]),
+                future: all.narrow(1, now + 1, steps),
+            };
+            let out = model.forward(&b.pyramid).unwrap();
+            let parts = sogm_loss(&out, &targets, &cfg.loss, &mut ChaCha8Rng::seed_from_u64(5)).unwrap();
+            let burn_grads = GradientsParams::from_grads(parts.total.backward(), &model);
+            let mut h = HostNet::new(&model);
+            let v = h.step(&input, &cfg.loss, &mut ChaCha8Rng::seed_from_u64(5)).unwrap();
+            let burn_total = parts.total.clone().into_scalar::<f32>();
+            assert!((v.total - burn_total).abs() <= 1e-5 * burn_total.abs(), "step {k}: {} vs {burn_total}", v.total);
+            let mut rows: Vec<(f64, String)> = Vec::new();
+            for (id, shape, hv) in h.gradient_values() {
+                let bv: Option<Vec<f32>> = match shape.len() {
+                    1 => burn_grads.get::<1>(id).map(|t| t.into_data().iter::<f32>().collect()),
+                    2 => burn_grads.get::<2>(id).map(|t| t.into_data().iter::<f32>().collect()),
+                    3 => burn_grads.get::<3>(id).map(|t| t.into_data().iter::<f32>().collect()),
+                    _ => burn_grads.get::<4>(id).map(|t| t.into_data().iter::<f32>().collect()),
+                };
+                let Some(bv) = bv else {
+                    rows.push((f64::INFINITY, format!("{shape:?}: no burn gradient")));
+                    continue;
+                };
+                let d: f64 = hv.iter().zip(&bv).map(|(a, b)| f64::from(a - b).powi(2)).sum::<f64>().sqrt();
+                let n: f64 = bv.iter().map(|b| f64::from(*b).powi(2)).sum::<f64>().sqrt();
+                let nh: f64 = hv.iter().map(|b| f64::from(*b).powi(2)).sum::<f64>().sqrt();
+                rows.push((d / n.max(1e-12), format!("{shape:?} |burn| {n:.3e} |host| {nh:.3e}")));
+            }
+            rows.sort_by(|a, b| b.0.total_cmp(&a.0));
+            assert!(rows.len() > 100, "step {k}: {} tensors", rows.len());
+            assert!(
+                rows[0].0 <= 1e-3,
+                "step {k}: worst relative gradient difference {:.2e} ({})",
+                rows[0].0,
+                rows[0].1
+            );
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(k as u64);
+        let lr = cfg.optim.lr_at(0, k as u64);
+        let (m, _) =
+            train_step(Engine::Burn, model.clone(), &mut optim, &input, &cfg.loss, lr, &mut rng, &host).expect("step");
+        model = m;
+    }
 }
