@@ -221,7 +221,7 @@ pub fn grid(
     origin_xy: [f64; 2],
     cells: usize,
     cell_m: f64,
-    fields: &[(&str, Vec<u8>)],
+    fields: &[(String, Vec<u8>)],
 ) -> Value {
     let k = fields.len();
     let mut data = vec![0u8; cells * cells * k];
@@ -270,7 +270,14 @@ mod tests {
 
     #[test]
     fn grid_interleaves_fields_per_cell() {
-        let m = grid(Stamp(0), "map", [1.0, 2.0], 2, 0.12, &[("a", vec![1, 2, 3, 4]), ("b", vec![10, 20, 30, 40])]);
+        let m = grid(
+            Stamp(0),
+            "map",
+            [1.0, 2.0],
+            2,
+            0.12,
+            &[("a".into(), vec![1, 2, 3, 4]), ("b".into(), vec![10, 20, 30, 40])],
+        );
         assert_eq!(decode(&m), vec![1, 10, 2, 20, 3, 30, 4, 40]);
         assert_eq!((m["row_stride"].as_u64(), m["cell_stride"].as_u64()), (Some(4), Some(2)));
         assert_eq!(m["pose"]["position"], json!({"x": 1.0, "y": 2.0, "z": 0.0}));

@@ -178,9 +178,7 @@ fn grid_message(p: &CentredSogm) -> Value {
     let g = p.geometry;
     let half = 0.5 * g.cells as f64 * g.cell_m;
     let origin = [p.centre_xy[0] - half, p.centre_xy[1] - half];
-    let fields = sogm_fields(p);
-    let refs: Vec<(&str, Vec<u8>)> = fields.iter().map(|(n, v)| (n.as_str(), v.clone())).collect();
-    foxglove::grid(p.stamp, "map", origin, g.cells, g.cell_m, &refs)
+    foxglove::grid(p.stamp, "map", origin, g.cells, g.cell_m, &sogm_fields(p))
 }
 
 struct Channels {
