@@ -2,9 +2,7 @@
 
 mod cmd;
 mod config;
-mod deep;
 mod progress;
-mod report;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -98,7 +96,7 @@ enum Command {
     #[command(subcommand)]
     Experiment(cmd::lifelong::ExperimentCommand),
     /// Rebuild the demo's report (DIR/report/index.html and report.md) from a demo folder.
-    Report(report::ReportArgs),
+    Report(cmd::report::ReportArgs),
     /// Show the resolved configuration.
     #[command(subcommand)]
     Config(cmd::config::ConfigCommand),
@@ -158,7 +156,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Nav(c) => cmd::nav::run(c),
         Command::Slam(a) => cmd::slam::slam(a),
         Command::Register(a) => cmd::slam::register(a),
-        Command::Report(a) => report::run(a),
+        Command::Report(a) => cmd::report::run(a),
         Command::Experiment(c) => cmd::lifelong::run(c),
         Command::Export(c) => cmd::export::run(c),
         Command::Import(c) => cmd::import::run(c),

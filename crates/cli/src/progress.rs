@@ -2,6 +2,7 @@
 //! terminal (a log file, CI), a bar becomes a plain line every [`LOG_EVERY_S`] seconds instead
 //! of nothing, so that a long job run under `nohup` still shows where it is.
 
+use std::collections::HashMap;
 use std::io::{self, IsTerminal};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -54,6 +55,65 @@ pub fn note(bar: &ProgressBar, quiet: bool, line: impl AsRef<str>) {
         bar.println(line);
     } else {
         eprintln!("{}", line.as_ref());
+    }
+}
+
+/// The command line's [`foresee_pipeline::Observer`]: one bar per task (side by side in a
+/// [`MultiProgress`] on a terminal), lines on stdout above the bars, warnings on stderr.
+pub struct Bars {
+    quiet: bool,
+    multi: MultiProgress,
+    bars: Mutex<HashMap<String, ProgressBar>>,
+}
+
+impl std::fmt::Debug for Bars {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bars").field("quiet", &self.quiet).finish_non_exhaustive()
+    }
+}
+
+impl Bars {
+    /// Bars hidden when `quiet` (the lines are printed either way).
+    pub fn new(quiet: bool) -> Bars {
+        Bars { quiet, multi: MultiProgress::new(), bars: Mutex::new(HashMap::new()) }
+    }
+
+    fn above(&self, print: impl FnOnce()) {
+        if !self.quiet && io::stderr().is_terminal() {
+            self.multi.suspend(print);
+        } else {
+            print();
+        }
+    }
+}
+
+impl foresee_pipeline::Observer for Bars {
+    fn line(&self, text: &str) {
+        self.above(|| println!("{text}"));
+    }
+
+    fn warn(&self, text: &str) {
+        self.above(|| eprintln!("warning: {text}"));
+    }
+
+    fn progress(&self, key: &str, p: foresee_pipeline::Progress<'_>) {
+        let Ok(mut bars) = self.bars.lock() else { return };
+        let bar = bars
+            .entry(key.to_string())
+            .or_insert_with(|| bar_in(Some(&self.multi), self.quiet, p.total, p.label, p.unit));
+        if bar.length() != Some(p.total) {
+            bar.set_length(p.total);
+        }
+        bar.set_position(p.done);
+        if let Some(m) = p.message {
+            bar.set_message(m.to_string());
+        }
+    }
+
+    fn finish(&self, key: &str) {
+        if let Some(bar) = self.bars.lock().ok().and_then(|mut b| b.remove(key)) {
+            bar.finish_and_clear();
+        }
     }
 }
 

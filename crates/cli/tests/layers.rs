@@ -24,11 +24,12 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("foresee-nav", &["core", "io", "lidar", "sim", "record", "sogm", "risk", "plan", "viz"]),
     ("foresee-ros", &["core", "io"]),
     ("foresee-export", &["core", "io", "record", "sogm"]),
+    ("foresee-pipeline", &["core", "io", "sim", "record", "slam", "annotate", "net", "sogm", "nav", "viz"]),
     (
         "foresee",
         &[
             "core", "io", "lidar", "sim", "record", "slam", "ray", "morpho", "annotate", "net", "sogm", "risk", "plan",
-            "nav", "export", "ros", "viz",
+            "nav", "export", "ros", "pipeline", "viz",
         ],
     ),
 ];

@@ -4,6 +4,7 @@
 use crate::store::{Dataset, Session, StoreError};
 use foresee_core::{Label, SimCategory};
 use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Where the per-point labels used for DynF/DynP came from.
@@ -306,4 +307,94 @@ fn check_count(path: &Path, frame: &Path, got: usize, expected: usize) -> Result
     } else {
         Err(StatsError::LabelCount { path: path.to_path_buf(), frame: frame.to_path_buf(), got, expected })
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// Tables
+
+fn hms(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
+}
+
+fn pct(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".to_string(), |p| format!("{p:.1}%"))
+}
+
+/// The text table, one row per session and a total row.
+pub fn text_table(sessions: &[SessionStats], total: &SessionStats) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:<22} {:<19} {:<5} {:>8} {:>7} {:>8} {:>7} {:>6} {:<6}",
+        "session", "date", "split", "time", "Nf", "Mpts", "DynF", "DynP", "labels"
+    );
+    let row = |out: &mut String, s: &SessionStats| {
+        let split = match s.split {
+            Some(Split::Train) => "train",
+            Some(Split::Val) => "val",
+            None => "-",
+        };
+        let labels = match s.labels {
+            LabelSource::Annotated => "annot",
+            LabelSource::GroundTruth => "gt",
+            LabelSource::None => "-",
+        };
+        let _ = writeln!(
+            out,
+            "{:<22} {:<19} {:<5} {:>8} {:>7} {:>8.2} {:>7} {:>6} {:<6}",
+            s.session,
+            s.date.as_deref().unwrap_or("-"),
+            split,
+            hms(s.duration_s),
+            s.frames,
+            s.points as f64 / 1e6,
+            pct(s.dyn_frames_pct()),
+            pct(s.dyn_points_pct()),
+            labels
+        );
+    };
+    for s in sessions {
+        row(&mut out, s);
+    }
+    let _ = writeln!(out, "{}", "-".repeat(96));
+    row(&mut out, total);
+    out
+}
+
+fn pct_spaced(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".to_string(), |p| format!("{p:.1} %"))
+}
+
+/// The dataset table as Markdown (paper Tables II–III columns), with a total row.
+pub fn markdown_table(stats: &[SessionStats], total: &SessionStats) -> String {
+    let mut md = String::from(
+        "| Session | Date | Split | Duration | Nf | Mpts | DynF | DynP | Labels |\n|---|---|---|---:|---:|---:|---:|---:|---|\n",
+    );
+    for (i, s) in stats.iter().chain(std::iter::once(total)).enumerate() {
+        let split = match s.split {
+            Some(Split::Train) => "train",
+            Some(Split::Val) => "val",
+            None => "-",
+        };
+        let labels = match s.labels {
+            LabelSource::Annotated => "annotated",
+            LabelSource::GroundTruth => "ground truth",
+            LabelSource::None => "-",
+        };
+        let d = s.duration_s.max(0.0).round() as u64;
+        let name = if i == stats.len() { format!("**{}**", s.session) } else { s.session.clone() };
+        md += &format!(
+            "| {name} | {} | {split} | {}:{:02}:{:02} | {} | {:.2} | {} | {} | {labels} |\n",
+            s.date.as_deref().unwrap_or("-"),
+            d / 3600,
+            (d / 60) % 60,
+            d % 60,
+            s.frames,
+            s.points as f64 / 1e6,
+            pct_spaced(s.dyn_frames_pct()),
+            pct_spaced(s.dyn_points_pct()),
+        );
+    }
+    md
 }

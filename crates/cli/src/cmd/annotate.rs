@@ -7,15 +7,13 @@ use clap::{Args, Subcommand};
 use foresee_annotate::eval::{Confusion, SogmMetrics};
 use foresee_annotate::mapping::build_sessions;
 use foresee_annotate::{
-    AnnotateConfig, AnnotateOptions, EvalReport, LoadedMap, MapBuildConfig, MapBuildOptions, ProgressEvent,
-    SessionOutcome, SessionReport, Stage, annotate_sessions, build_map, evaluate_session,
+    AnnotateConfig, AnnotateOptions, EvalReport, LoadedMap, MapBuildConfig, MapBuildOptions, SessionOutcome,
+    SessionReport, annotate_sessions, build_map, evaluate_session,
 };
 use foresee_io::Dataset;
-use indicatif::{MultiProgress, ProgressBar};
+use foresee_pipeline::stages::annotate_progress;
 use serde_json::json;
-use std::collections::HashMap;
 use std::path::PathBuf;
-use std::sync::Mutex;
 use std::time::Instant;
 
 /// Build the map of a building from its mapping and refinement sessions.
@@ -84,41 +82,6 @@ pub struct AnnotateArgs {
     pub run: super::RunFlags,
 }
 
-/// One bar per (session, stage), created on first use.
-pub(crate) struct Bars {
-    quiet: bool,
-    multi: MultiProgress,
-    bars: Mutex<HashMap<(String, Stage), ProgressBar>>,
-}
-
-impl Bars {
-    pub(crate) fn new(quiet: bool) -> Bars {
-        Bars { quiet, multi: MultiProgress::new(), bars: Mutex::new(HashMap::new()) }
-    }
-
-    pub(crate) fn event(&self, e: ProgressEvent<'_>) {
-        let Ok(mut bars) = self.bars.lock() else { return };
-        let bar = bars.entry((e.session.to_string(), e.stage)).or_insert_with(|| {
-            let unit = if e.stage == Stage::Buffer { "steps" } else { "frames" };
-            let b = progress::bar(self.quiet, e.total as u64, &format!("{} {:<11}", e.session, e.stage.name()), unit);
-            if self.quiet { b } else { self.multi.add(b) }
-        });
-        bar.set_position(e.done as u64);
-        if e.done >= e.total {
-            bar.finish();
-        }
-    }
-
-    pub(crate) fn clear(&self) {
-        if let Ok(bars) = self.bars.lock() {
-            for b in bars.values() {
-                b.finish_and_clear();
-            }
-        }
-        let _ = self.multi.clear();
-    }
-}
-
 /// Runs a map command.
 pub fn map(c: MapCommand) -> Result<()> {
     let MapCommand::Build(a) = c;
@@ -140,10 +103,9 @@ pub fn map(c: MapCommand) -> Result<()> {
         force: a.force,
         seed: a.run.seed,
     };
-    let bars = Bars::new(a.run.hide_bars());
+    let bars = progress::Bars::new(a.run.hide_bars());
     let t0 = Instant::now();
-    let r = build_map(&dataset, &cfg, &opts, &|e| bars.event(e));
-    bars.clear();
+    let r = build_map(&dataset, &cfg, &opts, &|e| annotate_progress(&bars, e));
     let r = r.context("map build")?;
     if a.run.json {
         let mut v = serde_json::to_value(&r)?;
@@ -197,10 +159,9 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
         bail!("no session to annotate in {} (the map's own sessions are left out; give --sessions)", a.root.display());
     }
     let opts = AnnotateOptions { force: a.force, seed: a.run.seed };
-    let bars = Bars::new(a.run.hide_bars());
+    let bars = progress::Bars::new(a.run.hide_bars());
     let t0 = Instant::now();
-    let reports = annotate_sessions(&dataset, &sessions, &map, &cfg, &opts, &|e| bars.event(e));
-    bars.clear();
+    let reports = annotate_sessions(&dataset, &sessions, &map, &cfg, &opts, &|e| annotate_progress(&bars, e));
     let wall_s = t0.elapsed().as_secs_f64();
     let evals: Vec<(String, Result<EvalReport, String>)> = if a.eval {
         reports

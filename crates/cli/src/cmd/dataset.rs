@@ -3,10 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use foresee_io::Dataset;
-use foresee_io::stats::{
-    BadFile, FileCheck, LabelSource, SessionStats, Split, check_files, dataset_stats, session_ply_files,
-};
-use std::fmt::Write as _;
+use foresee_io::stats::{BadFile, FileCheck, SessionStats, check_files, dataset_stats, session_ply_files, text_table};
 use std::path::PathBuf;
 
 /// Inspect a dataset root in the UTIn3D layout.
@@ -117,57 +114,7 @@ fn stats(args: StatsArgs) -> Result<()> {
         let out = serde_json::json!({ "root": args.root, "sessions": sessions, "total": total });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        print!("{}", format_table(&sessions, &total));
+        print!("{}", text_table(&sessions, &total));
     }
     Ok(())
-}
-
-fn hms(seconds: f64) -> String {
-    let s = seconds.max(0.0).round() as u64;
-    format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
-}
-
-fn pct(v: Option<f64>) -> String {
-    v.map_or_else(|| "-".to_string(), |p| format!("{p:.1}%"))
-}
-
-/// The text table, one row per session and a total row.
-pub fn format_table(sessions: &[SessionStats], total: &SessionStats) -> String {
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "{:<22} {:<19} {:<5} {:>8} {:>7} {:>8} {:>7} {:>6} {:<6}",
-        "session", "date", "split", "time", "Nf", "Mpts", "DynF", "DynP", "labels"
-    );
-    let row = |out: &mut String, s: &SessionStats| {
-        let split = match s.split {
-            Some(Split::Train) => "train",
-            Some(Split::Val) => "val",
-            None => "-",
-        };
-        let labels = match s.labels {
-            LabelSource::Annotated => "annot",
-            LabelSource::GroundTruth => "gt",
-            LabelSource::None => "-",
-        };
-        let _ = writeln!(
-            out,
-            "{:<22} {:<19} {:<5} {:>8} {:>7} {:>8.2} {:>7} {:>6} {:<6}",
-            s.session,
-            s.date.as_deref().unwrap_or("-"),
-            split,
-            hms(s.duration_s),
-            s.frames,
-            s.points as f64 / 1e6,
-            pct(s.dyn_frames_pct()),
-            pct(s.dyn_points_pct()),
-            labels
-        );
-    };
-    for s in sessions {
-        row(&mut out, s);
-    }
-    let _ = writeln!(out, "{}", "-".repeat(96));
-    row(&mut out, total);
-    out
 }

@@ -10,6 +10,7 @@ pub mod import;
 pub mod lifelong;
 pub mod nav;
 pub mod net;
+pub mod report;
 pub mod sim;
 pub mod slam;
 
@@ -74,46 +75,6 @@ impl Drop for NewFolder {
             let _ = std::fs::remove_dir_all(dir);
         }
     }
-}
-
-/// Records `plan` ([`foresee_record::record_plan`]) with a progress bar per session and a
-/// line per session (`prefix` before its name): the recording loop of `demo` and
-/// `experiment lifelong`.
-pub(crate) fn record_sessions(
-    dataset: &foresee_io::Dataset,
-    world_name: &str,
-    world: &foresee_sim::World,
-    plan: &[foresee_record::PlannedSession],
-    adjust: &dyn Fn(&mut foresee_record::RecordOptions),
-    prefix: &str,
-    quiet: bool,
-) -> anyhow::Result<Vec<foresee_record::RecordSummary>> {
-    use foresee_record::PlanEvent;
-    let mut bar = None;
-    let summaries = foresee_record::record_plan(dataset, world_name, world, plan, adjust, &mut |e| match e {
-        PlanEvent::Start { name, session } => {
-            bar = Some(crate::progress::bar(quiet, 0, &format!("  {prefix}{name} ({:?})", session.kind), "frames"));
-        }
-        PlanEvent::Frames { done, total } => {
-            if let Some(b) = &bar {
-                b.set_length(total as u64);
-                b.set_position(done as u64);
-            }
-        }
-        PlanEvent::Done { session, summary } => {
-            if let Some(b) = bar.take() {
-                b.finish_and_clear();
-            }
-            let (name, kind) = (&summary.session, session.kind);
-            if summary.recorded {
-                println!("  {prefix}{name} {kind:?}: {} frames, {} people (recorded)", summary.frames, summary.actors);
-            } else {
-                // a skipped session's crowd size is not read back: say only what is known
-                println!("  {prefix}{name} {kind:?}: {} frames (exists, skipped)", summary.frames);
-            }
-        }
-    })?;
-    Ok(summaries)
 }
 
 /// A clap value parser for counts that must be at least 1 (`--every`, `--size`, …).

@@ -141,7 +141,7 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
         (Some(dir), true) => {
             let calibration =
                 calibrated.then(|| a.calibration.clone().unwrap_or_else(|| dir.join(foresee_net::calibrate::FILE)));
-            Some(crate::deep::factory(dir, a.deep_every, calibration.as_deref())?)
+            Some(foresee_pipeline::deep::factory(dir, a.deep_every, calibration.as_deref())?)
         }
         (None, true) => {
             bail!("DeepSOGM needs a trained network: add --checkpoint DIR (a `foresee train --out` folder)")

@@ -1,26 +1,15 @@
-//! `foresee slam …` and `foresee register …`: PointMap on sessions and cloud pairs.
-//!
-//! Frames convention (UTIn3D / our recorder): each frame is in the sensor frame at each point's
-//! firing time, stamped at the start of the turn; `loc_pose.ply` / `gt_pose.ply` hold
-//! `map_from_base_link`. PointMap works with `world_from_sensor`; we convert with the lidar
-//! mount `base_from_sensor` (from `sim/session.toml` `[lidar] mount_height_m`, else
-//! `--mount-height`).
+//! `foresee slam …` and `foresee register …`: PointMap on sessions
+//! ([`foresee_pipeline::slam_run`]) and cloud pairs.
 
-use crate::progress;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use foresee_core::{Iso3, PointCloud, Stamp, Trajectory};
-use foresee_io::ply::{PlyFormat, PlyReader};
-use foresee_io::{Dataset, FrameEntry, Session};
-use foresee_slam::eval::{self, Ate, Rpe};
-use foresee_slam::{
-    FrameResult, IcpStatus, Map, MapBuilder, NormalMethod, PointMap, PointMapConfig, StageTimings, register_pair,
-};
+use foresee_core::{Iso3, PointCloud};
+use foresee_pipeline::slam_run::{SlamMode, SlamRun, run_slam};
+use foresee_slam::{IcpStatus, NormalMethod, PointMapConfig, register_pair};
 use nalgebra::{Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
-use serde_json::{Value, json};
+use serde_json::json;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// What `slam` does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -145,68 +134,6 @@ pub struct RegisterArgs {
     pub json: bool,
 }
 
-/// A frame with a problem worth reporting.
-struct Flagged {
-    stamp: Stamp,
-    reasons: Vec<&'static str>,
-}
-
-/// The inputs of a session run.
-struct SessionInputs {
-    session: Session,
-    frames: Vec<FrameEntry>,
-    base_from_sensor: Iso3,
-    mount_source: String,
-    odometry: Option<Trajectory>,
-    truth: Option<Trajectory>,
-}
-
-fn load_session(a: &SlamArgs) -> Result<SessionInputs> {
-    let dataset = Dataset::open(&a.root)?;
-    let session = dataset.session(&a.session)?;
-    let mut frames = session.frames()?;
-    if frames.is_empty() {
-        bail!("no frames in {}", session.frames_dir().display());
-    }
-    if let Some(n) = a.max_frames {
-        frames.truncate(n.max(1));
-    }
-    let (mount, mount_source) = mount_height(&session, a.mount_height)?;
-    let base_from_sensor = Iso3::from_parts(Translation3::new(0.0, 0.0, mount), UnitQuaternion::identity());
-    let first = frames[0].stamp;
-    let read = |p: PathBuf| -> Result<Option<Trajectory>> {
-        if !p.exists() {
-            return Ok(None);
-        }
-        Ok(Some(foresee_io::poses::read_poses(&p, Some(first))?))
-    };
-    let odometry = read(session.loc_pose_path())?;
-    let truth = read(session.gt_pose_path())?;
-    Ok(SessionInputs { session, frames, base_from_sensor, mount_source, odometry, truth })
-}
-
-/// `[lidar] mount_height_m` of `sim/session.toml` (the rule shared with annotation), else the default.
-fn mount_height(session: &Session, default_m: f64) -> Result<(f64, String)> {
-    Ok(match foresee_annotate::inputs::lidar_mount_height(session)? {
-        Some(h) => (h, session.sim_dir().join("session.toml").display().to_string()),
-        None => (default_m, "--mount-height".into()),
-    })
-}
-
-fn resolve_config(a: &SlamArgs, mode: ModeArg) -> Result<PointMapConfig> {
-    let mut cfg = match &a.config {
-        Some(p) => foresee_io::config::load_toml::<PointMapConfig>(p)?,
-        None => {
-            a.preset.unwrap_or(if mode == ModeArg::Localize { PresetArg::Localize } else { PresetArg::Paper }).config()
-        }
-    };
-    if a.no_loop_closure || mode != ModeArg::Slam {
-        cfg.loop_closure.enabled = false;
-    }
-    cfg.validate()?;
-    Ok(cfg)
-}
-
 fn parse_xy_yaw(s: &str) -> Result<Iso3> {
     let v: Vec<f64> = s
         .split(',')
@@ -219,287 +146,46 @@ fn parse_xy_yaw(s: &str) -> Result<Iso3> {
     Ok(Iso3::new(Vector3::new(v[0], v[1], 0.0), Vector3::new(0.0, 0.0, v[2])))
 }
 
-fn read_frame(reader: &mut PlyReader, entry: &FrameEntry) -> Result<PointCloud> {
-    let cloud = reader.read_cloud(&entry.path).with_context(|| format!("reading frame {}", entry.path.display()))?;
-    if cloud.is_empty() {
-        bail!("frame {} has no points", entry.path.display());
-    }
-    Ok(cloud)
-}
-
-/// Per-frame bookkeeping shared by the modes.
-#[derive(Default)]
-struct Tally {
-    stages: StageTimings,
-    process_s: f64,
-    flagged: Vec<Flagged>,
-    warned_no_time: bool,
-    loops: usize,
-    icp_iterations: usize,
-    icp_frames: usize,
-    icp_drawn: usize,
-    icp_inliers: usize,
-}
-
-impl Tally {
-    fn add(&mut self, r: &FrameResult, dt_s: f64, path: &Path, bar: &indicatif::ProgressBar) {
-        self.stages.accumulate(&r.timings);
-        self.process_s += dt_s;
-        if r.icp.iterations > 0 {
-            self.icp_iterations += r.icp.iterations;
-            self.icp_frames += 1;
-            self.icp_drawn += r.icp.drawn;
-            self.icp_inliers += r.icp.inliers;
-        }
-        let mut reasons = Vec::new();
-        if r.flags.no_per_point_time {
-            reasons.push("no per-point time (no de-skew)");
-            if !self.warned_no_time {
-                self.warned_no_time = true;
-                bar.suspend(|| {
-                    eprintln!("warning: {} has no 'time' field: frames are processed without de-skew", path.display())
-                });
-            }
-        }
-        match r.icp.status {
-            IcpStatus::Failed(why) => {
-                reasons.push("ICP failed");
-                bar.suspend(|| eprintln!("warning: frame {}: ICP failed ({why:?}); pose kept", path.display()));
-            }
-            IcpStatus::NotConverged => reasons.push("ICP not converged"),
-            _ => {}
-        }
-        if r.flags.loop_closed {
-            self.loops += 1;
-        }
-        if !reasons.is_empty() {
-            self.flagged.push(Flagged { stamp: r.stamp, reasons });
-        }
-    }
-}
-
 /// Runs `slam`.
 pub fn slam(a: SlamArgs) -> Result<()> {
-    let mode = a.mode.unwrap_or(if a.map.is_some() { ModeArg::Localize } else { ModeArg::Slam });
-    if mode == ModeArg::Localize && a.map.is_none() {
-        bail!("--mode localize needs --map <map.ply>");
-    }
-    let cfg = resolve_config(&a, mode)?;
-    let inputs = load_session(&a)?;
-    let out_dir = a.out.clone().unwrap_or_else(|| {
-        Dataset::open(&a.root).map_or_else(|_| a.root.join("slam_offline").join(&a.session), |d| d.map_dir(&a.session))
-    });
+    let config = match (&a.config, a.preset) {
+        (Some(p), _) => Some(foresee_io::config::load_toml::<PointMapConfig>(p)?),
+        (None, Some(preset)) => Some(preset.config()),
+        (None, None) => None,
+    };
+    let run = SlamRun {
+        root: a.root,
+        session: a.session,
+        mode: a.mode.map(|m| match m {
+            ModeArg::Slam => SlamMode::Slam,
+            ModeArg::Localize => SlamMode::Localize,
+            ModeArg::Map => SlamMode::Map,
+        }),
+        map: a.map,
+        out: a.out,
+        init: a.init.as_deref().map(parse_xy_yaw).transpose()?,
+        mount_height_m: a.mount_height,
+        no_map: a.no_map,
+        config,
+        no_odometry: a.no_odometry,
+        no_loop_closure: a.no_loop_closure,
+        max_frames: a.max_frames,
+        seed: a.run.seed,
+    };
     let quiet = a.run.hide_bars();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.run.seed);
-    let odometry = if a.no_odometry { None } else { inputs.odometry.as_ref() };
-    let sensor_from_base = inputs.base_from_sensor.inverse();
-    let to_sensor = |t: &Trajectory| -> Result<Trajectory> {
-        Ok(Trajectory::new(t.stamps().to_vec(), t.poses().iter().map(|p| p * inputs.base_from_sensor).collect())?)
-    };
-    let odom_sensor = odometry.map(to_sensor).transpose()?;
-    let first_stamp = inputs.frames[0].stamp;
-    let bar = progress::bar(quiet, inputs.frames.len() as u64, &format!("{mode:?}").to_lowercase(), "frames");
-    let mut tally = Tally::default();
-    let mut reader = PlyReader::new();
-    let t_all = Instant::now();
-
-    let (traj_sensor, map): (Trajectory, Option<Map>) = match mode {
-        ModeArg::Slam | ModeArg::Localize => {
-            let mut pm = if mode == ModeArg::Slam {
-                // start in the odometry frame, so the trajectory is comparable without alignment
-                let init = odom_sensor.as_ref().and_then(|o| o.at(first_stamp)).unwrap_or(inputs.base_from_sensor);
-                let mut pm = PointMap::new_slam_at(cfg.clone(), init)?;
-                // de-skew the first frame with the odometry over the next frame period
-                let next = inputs.frames.get(1).map_or(first_stamp.offset(0.1), |f| f.stamp);
-                if let Some((o0, o1)) = odom_sensor.as_ref().and_then(|o| Some((o.at(first_stamp)?, o.at(next)?))) {
-                    pm.set_first_frame_motion(o0.inverse() * o1, next.seconds_since(first_stamp));
-                }
-                pm
-            } else {
-                let map_path = a.map.as_deref().unwrap_or(Path::new(""));
-                let prior = load_map(map_path, &cfg)?;
-                let init_base = match &a.init {
-                    Some(s) => parse_xy_yaw(s)?,
-                    None => inputs
-                        .odometry
-                        .as_ref()
-                        .and_then(|o| o.at(first_stamp))
-                        .or_else(|| inputs.truth.as_ref().and_then(|t| t.at(first_stamp)))
-                        .context("no initial pose: the session has no loc_pose.ply / gt_pose.ply covering the first frame; give --init x,y,yaw")?,
-                };
-                PointMap::new_localization(cfg.clone(), prior, init_base * inputs.base_from_sensor, !a.no_map)?
-            };
-            let mut stamps = Vec::with_capacity(inputs.frames.len());
-            let mut poses = Vec::with_capacity(inputs.frames.len());
-            for entry in &inputs.frames {
-                let cloud = read_frame(&mut reader, entry)?;
-                let odom = odom_sensor.as_ref().and_then(|o| o.at(entry.stamp));
-                let t0 = Instant::now();
-                let r = if mode == ModeArg::Slam {
-                    pm.slam(&cloud, entry.stamp, odom, &mut rng)
-                } else {
-                    pm.localize(&cloud, entry.stamp, odom, &mut rng)
-                }
-                .with_context(|| format!("frame {}", entry.path.display()))?;
-                tally.add(&r, t0.elapsed().as_secs_f64(), &entry.path, &bar);
-                if !foresee_core::pose::pose_is_finite(&r.world_from_sensor) {
-                    bail!("frame {}: non-finite pose (bug)", entry.path.display());
-                }
-                stamps.push(entry.stamp);
-                poses.push(r.world_from_sensor);
-                bar.inc(1);
-            }
-            let traj = if mode == ModeArg::Slam { pm.slam_trajectory()? } else { Trajectory::new(stamps, poses)? };
-            let map = match pm.into_maps() {
-                (m, _) if mode == ModeArg::Slam => Some(m),
-                (_, secondary) => secondary,
-            };
-            (traj, map)
-        }
-        ModeArg::Map => {
-            let source = inputs.truth.as_ref().or(inputs.odometry.as_ref()).with_context(|| {
-                format!(
-                    "--mode map needs {} or {}",
-                    inputs.session.gt_pose_path().display(),
-                    inputs.session.loc_pose_path().display()
-                )
-            })?;
-            let traj = to_sensor(source)?;
-            let mut builder = MapBuilder::new(&cfg)?;
-            let (mut stamps, mut poses) = (Vec::new(), Vec::new());
-            for entry in &inputs.frames {
-                let cloud = read_frame(&mut reader, entry)?;
-                if cloud.time_s.is_none() && !tally.warned_no_time {
-                    tally.warned_no_time = true;
-                    bar.suspend(|| eprintln!("warning: {} has no 'time' field: no de-skew", entry.path.display()));
-                }
-                let t0 = Instant::now();
-                builder
-                    .add_frame(&cloud, entry.stamp, &traj, &mut rng)
-                    .with_context(|| format!("frame {}", entry.path.display()))?;
-                tally.process_s += t0.elapsed().as_secs_f64();
-                if let Some(p) = traj.at(entry.stamp) {
-                    stamps.push(entry.stamp);
-                    poses.push(p);
-                } else {
-                    tally.flagged.push(Flagged { stamp: entry.stamp, reasons: vec!["outside the pose file's span"] });
-                }
-                bar.inc(1);
-            }
-            (Trajectory::new(stamps, poses)?, Some(builder.into_map()))
-        }
-    };
-    bar.finish_and_clear();
-    let wall_s = t_all.elapsed().as_secs_f64();
-    let traj_base = Trajectory::new(
-        traj_sensor.stamps().to_vec(),
-        traj_sensor.poses().iter().map(|p| p * sensor_from_base).collect(),
-    )?;
-
-    // outputs
-    std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
-    let traj_ply = out_dir.join("traj_slam.ply");
-    let traj_tum = out_dir.join("traj_slam.tum");
-    let map_ply = out_dir.join("map_update_0001.ply");
-    foresee_io::poses::write_poses(&traj_ply, &traj_base)?;
-    foresee_io::tum::write_tum(&traj_tum, &traj_base)?;
-    if let Some(map) = &map {
-        foresee_io::ply::write_cloud(&map_ply, &map.to_cloud(), PlyFormat::BinaryLittleEndian)?;
-    }
-    foresee_io::config::save_toml(&out_dir.join("slam_config.toml"), &cfg)?;
-
-    // accuracy against the ground truth
-    let metrics = inputs.truth.as_ref().map(|gt| {
-        let pairs = eval::associate(&traj_base, gt);
-        (eval::ate(&pairs), eval::ate_aligned(&pairs), eval::rpe_per_metre(&pairs, 5.0))
-    });
-    let n = inputs.frames.len();
-    let fps = n as f64 / tally.process_s.max(1e-9);
-    let fps_wall = n as f64 / wall_s.max(1e-9);
+    let outcome = run_slam(&run, &crate::progress::Bars::new(quiet))?;
     if a.run.json {
-        let per = |s: f64| s / n as f64 * 1e3;
-        let st = &tally.stages;
-        let v = json!({
-            "session": a.session,
-            "mode": format!("{mode:?}").to_lowercase(),
-            "frames": n,
-            "flagged": tally.flagged.iter().map(|f| json!({"stamp": f.stamp.as_secs_f64(), "reasons": f.reasons})).collect::<Vec<_>>(),
-            "fps": fps,
-            "fps_wall": fps_wall,
-            "wall_s": wall_s,
-            "loops_closed": tally.loops,
-            "icp_iterations_mean": tally.icp_iterations as f64 / tally.icp_frames.max(1) as f64,
-            "icp_drawn_last_iteration_mean": tally.icp_drawn as f64 / tally.icp_frames.max(1) as f64,
-            "icp_inliers_last_iteration_mean": tally.icp_inliers as f64 / tally.icp_frames.max(1) as f64,
-            "map_points": map.as_ref().map(Map::len),
-            "mount_height_m": inputs.base_from_sensor.translation.z,
-            "stage_ms_per_frame": {
-                "setup": per(st.setup_s), "subsample": per(st.subsample_s), "normals": per(st.normals_s),
-                "weights": per(st.weights_s), "icp": per(st.icp_s), "map_update": per(st.map_update_s),
-                "loop_closure": per(st.loop_closure_s),
-            },
-            "outputs": {"trajectory_ply": traj_ply, "trajectory_tum": traj_tum, "map": map.as_ref().map(|_| &map_ply)},
-            "ate": metrics.as_ref().map(|m| ate_json(&m.0)),
-            "ate_aligned": metrics.as_ref().map(|m| ate_json(&m.1)),
-            "rpe": metrics.as_ref().map(|m| rpe_json(&m.2)),
-        });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        println!("{}", serde_json::to_string_pretty(&outcome.json())?);
     } else {
-        for f in &tally.flagged {
+        for f in &outcome.flagged {
             println!("flagged {:.6}: {}", f.stamp.as_secs_f64(), f.reasons.join(", "));
         }
-        let mut line = format!(
-            "{}: {n} frames, {} flagged, {fps:.1} frames/s ({fps_wall:.1} with I/O), {} loops closed{}",
-            format!("{mode:?}").to_lowercase(),
-            tally.flagged.len(),
-            tally.loops,
-            map.as_ref().map_or(String::new(), |m| format!(", map {} points", m.len()))
-        );
-        if let Some((ate, ali, _)) = &metrics {
-            line += &format!(
-                ", ATE {:.2} cm / {:.3}° (aligned {:.2} cm / {:.3}°)",
-                ate.rmse_m * 100.0,
-                ate.rot_rmse_deg,
-                ali.rmse_m * 100.0,
-                ali.rot_rmse_deg
-            );
-        }
-        println!("{line}");
+        println!("{}", outcome.summary_line());
         if !quiet {
-            println!("lidar mount from {}; outputs in {}", inputs.mount_source, out_dir.display());
+            println!("lidar mount from {}; outputs in {}", outcome.mount.1, outcome.out_dir.display());
         }
     }
     Ok(())
-}
-
-fn ate_json(a: &Ate) -> Value {
-    json!({"rmse_m": a.rmse_m, "mean_m": a.mean_m, "max_m": a.max_m, "rot_rmse_deg": a.rot_rmse_deg,
-           "rot_max_deg": a.rot_max_deg, "pairs": a.pairs})
-}
-
-fn rpe_json(r: &Rpe) -> Value {
-    json!({"segment_m": r.segment_m, "segments": r.segments, "trans_per_m": r.trans_per_m, "rot_deg_per_m": r.rot_deg_per_m})
-}
-
-/// A prior map: PLY with normals.
-fn load_map(path: &Path, cfg: &PointMapConfig) -> Result<Map> {
-    let cloud = foresee_io::ply::read_cloud(path).with_context(|| format!("reading map {}", path.display()))?;
-    if cloud.normal.is_none() {
-        bail!(
-            "map {} has no normals (needs nx, ny, nz; e.g. a map_update_*.ply written by foresee slam)",
-            path.display()
-        );
-    }
-    // a prior map is static: the fine grid with a k-d tree fallback answers far queries fastest
-    let mut map_cfg = cfg.map.clone();
-    if map_cfg.nn_index == foresee_slam::NnIndexKind::VoxelGrid {
-        map_cfg.nn_index = foresee_slam::NnIndexKind::GridKdTree;
-    }
-    let map = Map::from_cloud(&cloud, &map_cfg);
-    if map.is_empty() {
-        bail!("map {} has no finite point", path.display());
-    }
-    Ok(map)
 }
 
 /// Runs `register`.

@@ -25,20 +25,13 @@
 //! pulldown-cmark (CommonMark with tables), each picture line becoming a `<figure>` with the
 //! picture embedded and its caption, raw HTML in the text shown as text.
 
-use anyhow::{Context, Result};
+use crate::error::{Result, Within};
+use crate::refuse;
 use base64::Engine as _;
-use clap::Args;
 use pulldown_cmark::{Alignment, CowStr, Event, HeadingLevel, LinkType, Options, Parser, Tag, TagEnd};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-/// Arguments of `report`.
-#[derive(Debug, Args)]
-pub struct ReportArgs {
-    /// The demo folder (the `--out` of `foresee demo`).
-    pub dir: PathBuf,
-}
 
 /// One section of the report: a stage folder.
 #[derive(Debug, Clone, Copy)]
@@ -208,7 +201,7 @@ fn build(dir: &Path) -> Result<(String, BTreeMap<String, Picture>, usize)> {
         let files = sorted_files(&folder);
         let mut texts = Vec::new();
         for t in files.iter().filter(|p| p.extension().is_some_and(|e| e == "md")) {
-            let text = std::fs::read_to_string(t).with_context(|| format!("reading {}", t.display()))?;
+            let text = std::fs::read_to_string(t).within_with(|| format!("reading {}", t.display()))?;
             texts.push(demote_headings(text.trim_end(), 2));
         }
         if texts.is_empty() {
@@ -217,7 +210,7 @@ fn build(dir: &Path) -> Result<(String, BTreeMap<String, Picture>, usize)> {
                 if t.file_name().is_some_and(|n| n == "captions.json") {
                     continue;
                 }
-                let text = std::fs::read_to_string(t).with_context(|| format!("reading {}", t.display()))?;
+                let text = std::fs::read_to_string(t).within_with(|| format!("reading {}", t.display()))?;
                 let name = t.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
                 match serde_json::from_str::<serde_json::Value>(&text) {
                     Ok(v) => texts.push(json_markdown(&name, &v)),
@@ -252,7 +245,7 @@ fn build(dir: &Path) -> Result<(String, BTreeMap<String, Picture>, usize)> {
         let captions = read_captions(&folder);
         for p in images {
             let file = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-            let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
+            let bytes = std::fs::read(p).within_with(|| format!("reading {}", p.display()))?;
             let name = format!("{}-{}", s.folder, sanitize(&file));
             let caption = captions.get(&file).cloned().unwrap_or_else(|| file.clone());
             let _ = writeln!(body, "![{}](img/{name})\n", caption.replace(['[', ']', '\n'], " "));
@@ -373,7 +366,7 @@ pub fn write_report(dir: &Path) -> Result<ReportPaths> {
         let path = img.join(name);
         if std::fs::read(&path).ok().as_deref() != Some(p.bytes.as_slice()) {
             foresee_io::atomic::write_bytes_atomic(&path, &p.bytes)
-                .with_context(|| format!("writing {}", path.display()))?;
+                .within_with(|| format!("writing {}", path.display()))?;
         }
     }
     // pictures of an earlier report that this one no longer shows
@@ -391,35 +384,28 @@ pub fn write_report(dir: &Path) -> Result<ReportPaths> {
         sections_missing: SECTIONS.len() - run,
     };
     foresee_io::atomic::write_bytes_atomic(&paths.markdown, md.as_bytes())
-        .with_context(|| format!("writing {}", paths.markdown.display()))?;
+        .within_with(|| format!("writing {}", paths.markdown.display()))?;
     foresee_io::atomic::write_bytes_atomic(&paths.html, html.as_bytes())
-        .with_context(|| format!("writing {}", paths.html.display()))?;
+        .within_with(|| format!("writing {}", paths.html.display()))?;
     Ok(paths)
 }
 
-/// Runs `foresee report DIR`.
-pub fn run(a: ReportArgs) -> Result<()> {
-    if !a.dir.is_dir() {
-        anyhow::bail!("{}: not a folder (give the --out folder of `foresee demo`)", a.dir.display());
+/// The report of a demo folder that holds stage outputs ([`write_report`]); a path that is
+/// not a folder, or a folder without any stage folder, is refused.
+pub fn report(dir: &Path) -> Result<ReportPaths> {
+    if !dir.is_dir() {
+        refuse!("{}: not a folder (give the --out folder of `foresee demo`)", dir.display());
     }
-    if !SECTIONS.iter().any(|s| a.dir.join(s.folder).is_dir()) {
+    if !SECTIONS.iter().any(|s| dir.join(s.folder).is_dir()) {
         let folders: Vec<String> = SECTIONS.iter().map(|s| format!("{}/", s.folder)).collect();
-        anyhow::bail!(
+        refuse!(
             "{}: no stage outputs (expected at least one of {}, as `foresee demo --out {}` writes them)",
-            a.dir.display(),
+            dir.display(),
             folders.join(", "),
-            a.dir.display()
+            dir.display()
         );
     }
-    let p = write_report(&a.dir)?;
-    println!(
-        "report: {} sections with results, {} not run\n  {}\n  {}",
-        p.sections_run,
-        p.sections_missing,
-        p.markdown.display(),
-        p.html.display()
-    );
-    Ok(())
+    write_report(dir)
 }
 
 // ---------------------------------------------------------------------------------------

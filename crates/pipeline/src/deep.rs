@@ -4,7 +4,7 @@
 //! compared with the navigation's before any run ([`DeepFactory::check`]) and again by
 //! [`foresee_nav::DeepSogm::new`]. The closed loop delays every SOGM by 250 ms.
 
-use anyhow::{Context, Result};
+use crate::error::{Result, Within};
 use foresee_nav::config::Ablation;
 use foresee_nav::experiment::{RunContext, SourceFactory};
 use foresee_nav::grid::StaticRaster;
@@ -20,7 +20,7 @@ use std::sync::Arc;
 /// computed from a checkpoint record, to notice when it changes.
 pub fn weights_digest(checkpoint: &Path) -> Result<String> {
     let weights = checkpoint.join(format!("{}.bpk", foresee_net::train::files::MODEL));
-    let bytes = std::fs::read(&weights).with_context(|| format!("reading {}", weights.display()))?;
+    let bytes = std::fs::read(&weights).within_with(|| format!("reading {}", weights.display()))?;
     Ok(format!("{:016x}", foresee_nav::experiment::fnv64(&bytes)))
 }
 
@@ -39,6 +39,12 @@ pub struct DeepFactory {
     pub producer: String,
 }
 
+impl std::fmt::Debug for DeepFactory {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DeepFactory").field("id", &self.id).field("producer", &self.producer).finish_non_exhaustive()
+    }
+}
+
 impl DeepFactory {
     /// Refuses a network whose SOGMs have another cell size, time step or layer count than
     /// the navigation's `geometry`.
@@ -51,13 +57,12 @@ impl DeepFactory {
 /// by `foresee eval sogm --calibrate`), it is loaded and checked here, and used by the runs of
 /// `DeepSOGM_cal`.
 pub fn factory(checkpoint: &Path, every: usize, calibration: Option<&Path>) -> Result<DeepFactory> {
-    let model =
-        load_trained(checkpoint).with_context(|| format!("no usable checkpoint in {}", checkpoint.display()))?;
+    let model = load_trained(checkpoint).within_with(|| format!("no usable checkpoint in {}", checkpoint.display()))?;
     let data = foresee_net::predict::data_config_of(checkpoint)?;
     let id = format!("{}:{}:every{every}", model.config.preset, weights_digest(checkpoint)?);
     let (calibration, calibration_id) = match calibration {
         Some(path) => {
-            let (c, bytes) = Calibration::load_with_bytes(path, model.config.propagation.steps).with_context(|| {
+            let (c, bytes) = Calibration::load_with_bytes(path, model.config.propagation.steps).within_with(|| {
                 format!(
                     "DeepSOGM_cal: run `foresee eval sogm <root> --checkpoint {} --calibrate` first",
                     checkpoint.display()

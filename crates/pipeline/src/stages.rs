@@ -1,0 +1,240 @@
+//! The stages the demo and the lifelong study share: recording a plan of sessions, the
+//! annotation (map build, labels, their quality), and a resumable training.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use foresee_io::Dataset;
+use foresee_net::train_config::TrainConfig;
+use foresee_record::{PlanEvent, PlannedSession, RecordOptions, RecordSummary};
+
+use crate::error::{Result, Within};
+use crate::observe::{Observer, Progress, Task};
+use crate::refuse;
+
+/// Writes `v` as pretty JSON, atomically.
+pub fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
+    foresee_io::atomic::write_bytes_atomic(path, serde_json::to_string_pretty(v)?.as_bytes())?;
+    Ok(())
+}
+
+/// Writes `text` atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    foresee_io::atomic::write_bytes_atomic(path, text.as_bytes())?;
+    Ok(())
+}
+
+/// Records `plan` ([`foresee_record::record_plan`]) with a task per session and a line per
+/// session (`prefix` before its name).
+pub fn record_sessions(
+    dataset: &Dataset,
+    world_name: &str,
+    world: &foresee_sim::World,
+    plan: &[PlannedSession],
+    adjust: &dyn Fn(&mut RecordOptions),
+    prefix: &str,
+    obs: &dyn Observer,
+) -> Result<Vec<RecordSummary>> {
+    let mut task: Option<Task<'_>> = None;
+    let summaries = foresee_record::record_plan(dataset, world_name, world, plan, adjust, &mut |e| match e {
+        PlanEvent::Start { name, session } => {
+            task = Some(Task::new(obs, format!("  {prefix}{name} ({:?})", session.kind), 0, "frames"));
+        }
+        PlanEvent::Frames { done, total } => {
+            if let Some(t) = &mut task {
+                t.set(done as u64, total as u64);
+            }
+        }
+        PlanEvent::Done { session, summary } => {
+            task = None;
+            let (name, kind) = (&summary.session, session.kind);
+            if summary.recorded {
+                obs.line(&format!(
+                    "  {prefix}{name} {kind:?}: {} frames, {} people (recorded)",
+                    summary.frames, summary.actors
+                ));
+            } else {
+                // a skipped session's crowd size is not read back: say only what is known
+                obs.line(&format!("  {prefix}{name} {kind:?}: {} frames (exists, skipped)", summary.frames));
+            }
+        }
+    })?;
+    Ok(summaries)
+}
+
+/// The map built for annotation (a folder of `slam_offline/` beside the SLAM map).
+pub const ANNOTATION_MAP: &str = "annotation_map";
+
+/// How [`annotation_stage`] runs: PointRay on one frame out of `ray_every` (map build and
+/// sessions), and the map built from `mapping_poses` (an earlier SLAM trajectory of the mapping
+/// session) instead of a second SLAM run when given.
+#[derive(Clone, Debug)]
+pub struct AnnotationPlan {
+    /// PointRay on one frame out of this many.
+    pub ray_every: usize,
+    /// The mapping session's trajectory, if one was computed.
+    pub mapping_poses: Option<PathBuf>,
+}
+
+/// The annotation's progress as tasks of `obs`: one per (session, stage).
+pub fn annotate_progress(obs: &dyn Observer, e: foresee_annotate::ProgressEvent<'_>) {
+    let key = format!("{} {}", e.session, e.stage.name());
+    let unit = if e.stage == foresee_annotate::Stage::Buffer { "steps" } else { "frames" };
+    let label = format!("{} {:<11}", e.session, e.stage.name());
+    obs.progress(&key, Progress { label: &label, unit, done: e.done as u64, total: e.total as u64, message: None });
+    if e.done >= e.total {
+        obs.finish(&key);
+    }
+}
+
+/// Map build (mapping + refinement sessions), annotation of the crowd sessions and the
+/// evaluation of the labels against the simulator's truth, as `dir/summary.{md,json}`.
+pub fn annotation_stage(
+    dataset: &Dataset,
+    mapping: &str,
+    dir: &Path,
+    crowds: &[String],
+    plan: &AnnotationPlan,
+    obs: &dyn Observer,
+) -> Result<()> {
+    use foresee_annotate::{
+        AnnotateConfig, AnnotateOptions, LoadedMap, MapBuildConfig, MapBuildOptions, SessionOutcome, annotate_sessions,
+        build_map, evaluate_session,
+    };
+    let refine: Vec<String> = dataset.sessions()?.into_iter().filter(|s| s != mapping && !crowds.contains(s)).collect();
+    let opts = MapBuildOptions {
+        mapping: mapping.to_string(),
+        refine,
+        map_name: Some(ANNOTATION_MAP.into()),
+        use_gt_poses: false,
+        poses: plan.mapping_poses.clone().filter(|p| p.exists()),
+        force: false,
+        seed: 0,
+    };
+    let map_cfg = MapBuildConfig { ray_every_frames: plan.ray_every, ..MapBuildConfig::default() };
+    let built = build_map(dataset, &map_cfg, &opts, &|e| annotate_progress(obs, e)).within("map build")?;
+    if built.skipped {
+        // a skipped build does not count the stored map's points
+        obs.line(&format!("  map '{}' exists, skipped: {}", built.map, built.path.display()));
+    } else {
+        obs.line(&format!(
+            "  map '{}': {} ground + {} permanent points",
+            built.map, built.ground_points, built.permanent_points
+        ));
+    }
+    let top = dir.join("map_labels.png");
+    if !top.exists() && crate::pictures::draw_map(&built.path, &[], &top)? {
+        write_json(
+            &dir.join("captions.json"),
+            &serde_json::json!({ "map_labels.png": "The annotation map: ground (grey) and permanent (blue) points \
+                after PointRay removed the dynamic points of the mapping session and the movable ones seen \
+                moved in the refinement sessions." }),
+        )?;
+    }
+    let cfg = AnnotateConfig { ray_every_frames: plan.ray_every, ..AnnotateConfig::default() };
+    let map = LoadedMap::load(dataset, Some(ANNOTATION_MAP), &cfg)?;
+    let t0 = Instant::now();
+    let reports = annotate_sessions(dataset, crowds, &map, &cfg, &AnnotateOptions { force: false, seed: 0 }, &|e| {
+        annotate_progress(obs, e)
+    });
+    let mut md = String::from(
+        "Labels of every raw lidar point against the simulator's truth (IoU / precision / recall). \
+         Goals: dynamic IoU ≥ 0.80, ground ≥ 0.97, permanent ≥ 0.95, movable ≥ 0.70, uncertain ≤ 10 %.\n\n\
+         | Session | Frames | Ground | Permanent | Movable | Dynamic | Uncertain | SOGM cover |\n\
+         |---|---:|---|---|---|---|---:|---:|\n",
+    );
+    let f = |v: Option<f64>| v.map_or_else(|| "-".into(), |x| format!("{x:.3}"));
+    let mut rows = Vec::new();
+    for r in &reports {
+        if let SessionOutcome::Failed(why) = &r.outcome {
+            refuse!("annotation of {} failed: {why}", r.session);
+        }
+        let ev = evaluate_session(dataset, &r.session)?;
+        let cls = ev.confusion.classes();
+        let cover = ev.sogm.as_ref().and_then(foresee_annotate::eval::SogmMetrics::coverage);
+        md += &format!(
+            "| {} | {} | {} |\n",
+            r.session,
+            r.frames,
+            cls.iter()
+                .map(|m| format!("{} / {} / {}", f(m.iou), f(m.precision), f(m.recall)))
+                .chain([format!("{:.1} %", 100.0 * ev.confusion.uncertain_fraction()), f(cover)])
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+        rows.push(serde_json::json!({
+            "session": r.session, "frames": r.frames, "stage_s": r.stage_s,
+            "classes": cls, "uncertain_fraction": ev.confusion.uncertain_fraction(), "sogm_coverage": cover,
+        }));
+    }
+    obs.line(md.trim_end());
+    obs.line(&format!("  annotated {} sessions in {:.0} s", reports.len(), t0.elapsed().as_secs_f64()));
+    write_text(&dir.join("summary.md"), &md)?;
+    write_json(&dir.join("summary.json"), &serde_json::Value::Array(rows))?;
+    Ok(())
+}
+
+/// What one training reads: the dataset roots, its training sessions in them, and the
+/// validation sessions.
+#[derive(Clone, Debug)]
+pub struct TrainData {
+    /// Dataset roots.
+    pub roots: Vec<PathBuf>,
+    /// Training sessions (in any of the roots).
+    pub sessions: Vec<String>,
+    /// Validation sessions.
+    pub val: Vec<String>,
+}
+
+/// Trains `cfg` on `data` into `dir` as the task `label`: resumes a partial run, skips a
+/// finished one (its `train_state.json` at `cfg.epochs`).
+pub fn train_run(cfg: &TrainConfig, data: TrainData, dir: &Path, label: &str, obs: &dyn Observer) -> Result<()> {
+    use foresee_net::train::{TrainEvent, TrainOptions, TrainOutcome, files};
+    use foresee_net::train_config::TrainState;
+    let (epochs, steps) = (cfg.epochs, cfg.steps_per_epoch);
+    let state_path = dir.join(files::STATE);
+    let state: Option<TrainState> =
+        std::fs::read_to_string(&state_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+    if state.as_ref().is_some_and(|s| s.epoch >= epochs) {
+        obs.line(&format!("  {} exists ({} epochs), skipped", dir.display(), epochs));
+        return Ok(());
+    }
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let opts = TrainOptions {
+        roots: data.roots,
+        val_sessions: data.val,
+        sessions: data.sessions,
+        out: dir.to_path_buf(),
+        resume: state.is_some(),
+        force: false,
+        stop: &stop,
+        device: foresee_net::ComputeDevice::Cpu,
+        engine: None,
+    };
+    let total = (epochs * steps) as u64;
+    let mut task = Task::new(obs, format!("  {label}"), total, "steps");
+    let t0 = Instant::now();
+    let outcome = foresee_net::train::train(cfg, &opts, &mut |e| match e {
+        TrainEvent::Ready { start_step, .. } => task.set(start_step, total),
+        TrainEvent::Step(r) => {
+            task.inc();
+            task.message(&format!("  {label}: loss {:.4}", r.loss));
+        }
+        TrainEvent::Validation(v) => {
+            obs.line(&format!("  {label}, epoch {}: validation AP Total {:.2} %", v.epoch, 100.0 * v.ap_total));
+        }
+        TrainEvent::Checkpoint(_) => {}
+    });
+    drop(task);
+    if outcome? != TrainOutcome::Finished {
+        refuse!("training stopped early");
+    }
+    obs.line(&format!("  trained {epochs} × {steps} steps in {:.0} s → {}", t0.elapsed().as_secs_f64(), dir.display()));
+    Ok(())
+}
+
+/// Writes `bytes` atomically.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    foresee_io::atomic::write_bytes_atomic(path, bytes)?;
+    Ok(())
+}
