@@ -23,15 +23,15 @@ fn train_print_config_parses_back_and_names_optional_fields() {
     let out = foresee().args(["train", "data", "--print-config", "--out"]).arg(dir.path()).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
-    let cfg = foresee_net::train_config::TrainConfig::from_toml(&text, std::path::Path::new("stdout")).unwrap();
+    let cfg = foresee_net::training::TrainConfig::from_toml(&text, std::path::Path::new("stdout")).unwrap();
     assert_eq!(cfg.sampler.session_frames, None);
     assert!(text.contains("# [sampler] session_frames = N"), "{text}");
     let with = text.replace("[sampler]\n", "[sampler]\nsession_frames = 150\n");
-    let cfg = foresee_net::train_config::TrainConfig::from_toml(&with, std::path::Path::new("edited")).unwrap();
+    let cfg = foresee_net::training::TrainConfig::from_toml(&with, std::path::Path::new("edited")).unwrap();
     assert_eq!(cfg.sampler.session_frames, Some(150), "{with}");
     assert!(text.contains("# [optim] ema_decay = D") && text.contains("warmup_steps = 0"), "{text}");
     let with = text.replace("[optim]\n", "[optim]\nema_decay = 0.99\n");
-    let cfg = foresee_net::train_config::TrainConfig::from_toml(&with, std::path::Path::new("edited")).unwrap();
+    let cfg = foresee_net::training::TrainConfig::from_toml(&with, std::path::Path::new("edited")).unwrap();
     assert_eq!(cfg.optim.ema_decay, Some(0.99), "{with}");
 }
 

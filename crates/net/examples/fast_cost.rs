@@ -4,7 +4,7 @@
 //! `cargo run --release -p foresee-net --example fast_cost [-- REPS]`
 
 use burn::prelude::*;
-use foresee_net::fast::FastNet;
+use foresee_net::inference::FastNet;
 use foresee_net::synthetic::Scene;
 use foresee_net::{InputPyramid, NetConfig};
 

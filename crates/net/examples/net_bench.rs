@@ -8,9 +8,9 @@ use std::time::Instant;
 use burn::module::Module;
 use burn::prelude::*;
 use burn::tensor::activation::relu;
-use foresee_net::kernel_points::{layer_kernel_points, optimized_disposition};
-use foresee_net::kpconv::{KpConv, Neighborhoods, kpconv_direct};
-use foresee_net::neighbors::CellGrid;
+use foresee_net::layers::CellGrid;
+use foresee_net::layers::{KpConv, Neighborhoods, kpconv_direct};
+use foresee_net::layers::{layer_kernel_points, optimized_disposition};
 use foresee_net::synthetic::Scene;
 use foresee_net::{InputPyramid, NetConfig};
 

@@ -10,7 +10,7 @@ use burn::nn::{BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::Distribution;
 use burn::tensor::activation::leaky_relu;
-use foresee_net::unet::{ConvCl, Gathers, Map, Resnet2d, batch_norm_rows};
+use foresee_net::layers::{ConvCl, Gathers, Map, Resnet2d, batch_norm_rows};
 
 fn time(reps: usize, f: impl FnMut()) -> f64 {
     foresee_core::bench::median_ms(reps, f)

@@ -1,5 +1,5 @@
 //! Training-step throughput of the two engines on the same batches: burn's autodiff on the
-//! CPU backend (the reference) against the host engine (`foresee_net::host`). A step is the
+//! CPU backend (the reference) against the host engine (`foresee_net::training`). A step is the
 //! whole optimiser step: forward, the three losses, backward and burn's SGD update. Prints
 //! steps/s, level-0 points/s and the ratio, measured in this run.
 //!
@@ -15,14 +15,14 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use foresee_core::bench::median;
-use foresee_net::batcher::{BatchLimits, Producer};
+use foresee_net::Grid2d;
 use foresee_net::data::RootIndex;
-use foresee_net::grid2d::Grid2d;
-use foresee_net::host::{HostTrainer, StepInput};
-use foresee_net::sampler::Sampler;
 use foresee_net::synthetic::Scene;
-use foresee_net::train::{Engine, train_step};
-use foresee_net::train_config::TrainConfig;
+use foresee_net::training::Sampler;
+use foresee_net::training::TrainConfig;
+use foresee_net::training::{BatchLimits, Producer};
+use foresee_net::training::{Engine, train_step};
+use foresee_net::training::{HostTrainer, StepInput};
 use foresee_net::{InputPyramid, NetConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -176,7 +176,7 @@ fn profile(cfg: &TrainConfig, batches: &[Owned]) {
     let mut runs: Vec<Vec<(&'static str, f64)>> = Vec::new();
     for k in 0..3 {
         let t = Instant::now();
-        let mut net = foresee_net::host::HostNet::new(&model);
+        let mut net = foresee_net::training::HostNet::new(&model);
         let mut stages = vec![("copy of the weights", t.elapsed().as_secs_f64() * 1e3)];
         let (_, s) = net.step_profiled(&input, &cfg.loss, &mut ChaCha8Rng::seed_from_u64(k)).expect("step");
         stages.extend(s);

@@ -1,16 +1,16 @@
 //! The two training engines over 200 optimiser steps from the same weights, batches and seed:
 //! their loss curves stay within the noise of one another.
 //!
-//! (Per-tensor gradient agreement is tested in `foresee_net::host`'s unit tests; this is the
+//! (Per-tensor gradient agreement is tested in `foresee_net::training`'s unit tests; this is the
 //! whole loop: burn's SGD with momentum, weight decay and clipping applying each engine's
 //! gradients, and the batch-norm statistics carried from step to step.)
 
 use burn::prelude::*;
-use foresee_net::grid2d::Grid2d;
-use foresee_net::host::StepInput;
+use foresee_net::Grid2d;
 use foresee_net::synthetic::Scene;
-use foresee_net::train::{Engine, train_step};
-use foresee_net::train_config::TrainConfig;
+use foresee_net::training::StepInput;
+use foresee_net::training::TrainConfig;
+use foresee_net::training::{Engine, train_step};
 use foresee_net::{InputPyramid, NetConfig};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -111,8 +111,8 @@ fn first_200_steps_agree() {
 /// average, and survives a round trip through burn's objects (a checkpoint's contents).
 #[test]
 fn resident_trainer_equals_burn_optimiser_and_round_trips() {
-    use foresee_net::average::WeightAverage;
-    use foresee_net::host::HostTrainer;
+    use foresee_net::training::HostTrainer;
+    use foresee_net::training::WeightAverage;
     let mut cfg = TrainConfig { net: NetConfig::tiny(), ..TrainConfig::default() };
     cfg.optim.ema_decay = Some(0.9);
     let data = batches(&cfg);
@@ -212,8 +212,8 @@ fn loss_windows_over_six_initial_networks() {
 #[test]
 fn gradients_agree_along_a_training() {
     use burn::optim::GradientsParams;
-    use foresee_net::host::HostNet;
-    use foresee_net::loss::sogm_loss;
+    use foresee_net::training::HostNet;
+    use foresee_net::training::sogm_loss;
     let cfg = TrainConfig { net: NetConfig::tiny(), ..TrainConfig::default() };
     let data = batches(&cfg);
     let host = Device::flex();
@@ -227,7 +227,7 @@ fn gradients_agree_along_a_training() {
             let g = cfg.net.grid.size_cells;
             let steps = cfg.net.propagation.steps;
             let all = Tensor::<5>::from_data(TensorData::new(b.sogm.clone(), [1, times, 3, g, g]), &model.device());
-            let targets = foresee_net::SogmTargets {
+            let targets = foresee_net::training::SogmTargets {
                 labels_3d: b.labels.clone(),
                 now: all.clone().narrow(1, now, 1).reshape([1, 3, g, g]),
                 future: all.narrow(1, now + 1, steps),

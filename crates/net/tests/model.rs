@@ -3,9 +3,10 @@
 use burn::module::Module;
 use burn::optim::GradientsParams;
 use burn::prelude::*;
-use foresee_net::loss::{LossConfig, SogmTargets, sogm_loss};
 use foresee_net::synthetic::{Scene, targets};
-use foresee_net::{InputPyramid, NetConfig, NetError, OptimConfig, info, load_checkpoint, save_checkpoint};
+use foresee_net::training::OptimConfig;
+use foresee_net::training::{LossConfig, SogmTargets, sogm_loss};
+use foresee_net::{InputPyramid, NetConfig, NetError, info, load_checkpoint, save_checkpoint};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

@@ -1,5 +1,5 @@
 //! DeepSOGM in the closed loop: the experiment's factory of [`foresee_nav::DeepSogm`] sources,
-//! each running the trained network ([`foresee_net::predictor::NetPredictor`], a
+//! each running the trained network ([`foresee_net::inference::NetPredictor`], a
 //! [`foresee_sogm::Predictor`]) on the host inference engine. The network's geometry is
 //! compared with the navigation's before any run ([`DeepFactory::check`]) and again by
 //! [`foresee_nav::DeepSogm::new`]. The closed loop delays every SOGM by 250 ms.
@@ -10,8 +10,8 @@ use foresee_nav::experiment::{RunContext, SourceFactory};
 use foresee_nav::grid::StaticRaster;
 use foresee_nav::predict::StaticChannels;
 use foresee_nav::{DeepSogm, NavError, PredictionSource};
-use foresee_net::calibrate::Calibration;
-use foresee_net::predictor::{Engine, NetPredictor, load_trained};
+use foresee_net::evaluation::Calibration;
+use foresee_net::inference::{Engine, NetPredictor, load_trained};
 use foresee_sogm::SogmGeometry;
 use std::path::Path;
 use std::sync::Arc;
@@ -19,7 +19,7 @@ use std::sync::Arc;
 /// The digest of a training folder's weights (`model.bpk`), 16 hex digits: what outputs
 /// computed from a checkpoint record, to notice when it changes.
 pub fn weights_digest(checkpoint: &Path) -> Result<String> {
-    let weights = checkpoint.join(format!("{}.bpk", foresee_net::train::files::MODEL));
+    let weights = checkpoint.join(format!("{}.bpk", foresee_net::training::files::MODEL));
     let bytes = std::fs::read(&weights).within_with(|| format!("reading {}", weights.display()))?;
     Ok(format!("{:016x}", foresee_nav::experiment::fnv64(&bytes)))
 }
@@ -58,7 +58,7 @@ impl DeepFactory {
 /// `DeepSOGM_cal`.
 pub fn factory(checkpoint: &Path, every: usize, calibration: Option<&Path>) -> Result<DeepFactory> {
     let model = load_trained(checkpoint).within_with(|| format!("no usable checkpoint in {}", checkpoint.display()))?;
-    let data = foresee_net::predict::data_config_of(checkpoint)?;
+    let data = foresee_net::inference::data_config_of(checkpoint)?;
     let id = format!("{}:{}:every{every}", model.config.preset, weights_digest(checkpoint)?);
     let (calibration, calibration_id) = match calibration {
         Some(path) => {
@@ -95,8 +95,8 @@ mod tests {
     use foresee_core::Stamp;
     use foresee_nav::observe::ObservedFrame;
     use foresee_nav::{NavConfig, PredictInput};
-    use foresee_net::calibrate::Calibration;
     use foresee_net::data::DataConfig;
+    use foresee_net::evaluation::Calibration;
     use foresee_sogm::{Sogm, SogmClass, SogmError};
 
     fn source(cfg: &foresee_net::NetConfig, calibration: Option<Calibration>) -> Result<DeepSogm, NavError> {
@@ -190,7 +190,7 @@ mod tests {
         let steps = 40;
         let thresholds: Vec<f32> = (0..steps).map(|t| if t < 10 { 0.4 } else { 0.1 }).collect();
         let cal = Calibration {
-            format: foresee_net::calibrate::FORMAT,
+            format: foresee_net::evaluation::CALIBRATION_FORMAT,
             target: 0.4,
             times_s: (0..steps).map(|t| 0.1 * (t + 1) as f32).collect(),
             thresholds,

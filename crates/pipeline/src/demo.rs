@@ -34,7 +34,7 @@ use std::time::Instant;
 pub fn shipped_weights() -> Option<PathBuf> {
     let here = PathBuf::from("models").join("cpu");
     let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/cpu");
-    [here, built].into_iter().find(|p| p.join(format!("{}.bpk", foresee_net::train::files::MODEL)).exists())
+    [here, built].into_iter().find(|p| p.join(format!("{}.bpk", foresee_net::training::files::MODEL)).exists())
 }
 
 struct Plan {
@@ -183,7 +183,7 @@ fn slam_markdown(rows: &[serde_json::Value]) -> String {
 /// Trains the `cpu` network on the annotated crowd sessions but the last, validated on the
 /// last (resumes a partial run; skipped when finished). Returns the training folder.
 fn train_stage(root: &Path, crowds: &[String], dir: &Path, plan: &Plan, obs: &dyn Observer) -> Result<PathBuf> {
-    use foresee_net::train_config::TrainConfig;
+    use foresee_net::training::TrainConfig;
     let (Some(val), Some(_)) = (crowds.last(), crowds.first()) else { refuse!("no crowd session to train on") };
     let train: Vec<String> = crowds[..crowds.len() - 1].to_vec();
     let (epochs, steps, points) = plan.train;
@@ -239,13 +239,13 @@ fn sogm_stage(
     obs: &dyn Observer,
 ) -> Result<()> {
     use foresee_net::data::SessionData;
-    use foresee_net::eval::{eval_frames, evaluate};
-    use foresee_net::predict::{PredictOptions, data_config_of, predict_session};
+    use foresee_net::evaluation::{eval_frames, evaluate};
+    use foresee_net::inference::{PredictOptions, data_config_of, predict_session};
     let stem = which.stem();
     let summary = dir.join(format!("{stem}.md"));
     let gif =
         dir.join(if which == Evaluated::Own { "prediction.gif".into() } else { format!("prediction_{stem}.gif") });
-    let model = foresee_net::predictor::load_trained(checkpoint)?;
+    let model = foresee_net::inference::load_trained(checkpoint)?;
     let data = data_config_of(checkpoint)?;
     // The outputs record the weights they come from: a retrained network redoes them.
     let stamp_path =
@@ -300,7 +300,7 @@ fn sogm_stage(
         std::fs::remove_dir_all(&tmp)?;
     }
     write_bytes(&stamp_path, digest.as_bytes())?;
-    let curves = checkpoint.join(foresee_net::train::files::CURVES);
+    let curves = checkpoint.join(foresee_net::training::files::CURVES);
     let curves_name =
         if which == Evaluated::Own { "training_curves.png".into() } else { format!("training_curves_{stem}.png") };
     if curves.exists() {

@@ -14,9 +14,9 @@ use std::path::{Path, PathBuf};
 
 use foresee_io::Dataset;
 use foresee_net::data::SessionData;
-use foresee_net::eval::{SogmReport, eval_frames, evaluate};
-use foresee_net::predict::data_config_of;
-use foresee_net::train_config::TrainConfig;
+use foresee_net::evaluation::{SogmReport, eval_frames, evaluate};
+use foresee_net::inference::data_config_of;
+use foresee_net::training::TrainConfig;
 use foresee_record::{PlannedSession, RecordOptions, SessionKind};
 use foresee_sim::builtin_world;
 use serde::{Deserialize, Serialize};
@@ -85,7 +85,7 @@ fn parse_budget(s: &str) -> Option<(usize, usize)> {
 /// interrupted training, without its evaluation), unless `dir` already has a training.
 /// Copied under a temporary name, then renamed, so a crash leaves no half row.
 fn continue_row(from: &Path, dir: &Path, name: &str, obs: &dyn Observer) -> Result<()> {
-    use foresee_net::train::files;
+    use foresee_net::training::files;
     if dir.join(files::STATE).exists() {
         return Ok(());
     }
@@ -767,7 +767,7 @@ fn train_and_score(s: &Setup<'_>, cfg: &TrainConfig, suffix: &str, obs: &dyn Obs
         }
     }
     for job in &jobs {
-        let model = foresee_net::predictor::load_trained(&job.dir)?;
+        let model = foresee_net::inference::load_trained(&job.dir)?;
         let data = data_config_of(&job.dir)?;
         let mut worlds_scores = Vec::new();
         let mut baselines: Vec<(String, Vec<(String, Scores)>)> =

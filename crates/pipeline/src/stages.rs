@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use foresee_io::Dataset;
-use foresee_net::train_config::TrainConfig;
+use foresee_net::training::TrainConfig;
 use foresee_record::{PlanEvent, PlannedSession, RecordOptions, RecordSummary};
 
 use crate::error::{Result, Within};
@@ -189,8 +189,8 @@ pub struct TrainData {
 /// Trains `cfg` on `data` into `dir` as the task `label`: resumes a partial run, skips a
 /// finished one (its `train_state.json` at `cfg.epochs`).
 pub fn train_run(cfg: &TrainConfig, data: TrainData, dir: &Path, label: &str, obs: &dyn Observer) -> Result<()> {
-    use foresee_net::train::{TrainEvent, TrainOptions, TrainOutcome, files};
-    use foresee_net::train_config::TrainState;
+    use foresee_net::training::TrainState;
+    use foresee_net::training::{TrainEvent, TrainOptions, TrainOutcome, files};
     let (epochs, steps) = (cfg.epochs, cfg.steps_per_epoch);
     let state_path = dir.join(files::STATE);
     let state: Option<TrainState> =
@@ -214,7 +214,7 @@ pub fn train_run(cfg: &TrainConfig, data: TrainData, dir: &Path, label: &str, ob
     let total = (epochs * steps) as u64;
     let mut task = Task::new(obs, format!("  {label}"), total, "steps");
     let t0 = Instant::now();
-    let outcome = foresee_net::train::train(cfg, &opts, &mut |e| match e {
+    let outcome = foresee_net::training::train(cfg, &opts, &mut |e| match e {
         TrainEvent::Ready { start_step, .. } => task.set(start_step, total),
         TrainEvent::Step(r) => {
             task.inc();

@@ -23,8 +23,8 @@ use clap::{Args, Subcommand};
 use foresee_io::Dataset;
 use foresee_io::ply::PlyReader;
 use foresee_net::data::{SessionData, build_example};
-use foresee_net::fast::FastNet;
-use foresee_net::predict::data_config_of;
+use foresee_net::inference::FastNet;
+use foresee_net::inference::data_config_of;
 use foresee_viz::Rgb;
 use foresee_viz::color::{label_color, time_color, viridis_like};
 

@@ -9,7 +9,7 @@ use clap::Args;
 use foresee_io::Dataset;
 use foresee_io::ply::PlyReader;
 use foresee_net::data::SessionData;
-use foresee_net::predictor::{Engine, NetPredictor};
+use foresee_net::inference::{Engine, NetPredictor};
 use foresee_sogm::{CentredSogm, Frame, Predictor};
 
 /// Arguments of `export mcap`.

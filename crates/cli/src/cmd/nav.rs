@@ -139,8 +139,8 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
     }
     let factory = match (&a.checkpoint, deep) {
         (Some(dir), true) => {
-            let calibration =
-                calibrated.then(|| a.calibration.clone().unwrap_or_else(|| dir.join(foresee_net::calibrate::FILE)));
+            let calibration = calibrated
+                .then(|| a.calibration.clone().unwrap_or_else(|| dir.join(foresee_net::evaluation::CALIBRATION_FILE)));
             Some(foresee_pipeline::deep::factory(dir, a.deep_every, calibration.as_deref())?)
         }
         (None, true) => {

@@ -10,13 +10,13 @@ use burn::module::Module;
 use burn::prelude::Device;
 use clap::{Args, Subcommand};
 use foresee_io::Dataset;
-use foresee_net::calibrate::Calibration;
-use foresee_net::checkpoint::read_meta;
 use foresee_net::data::{DataConfig, SessionData};
-use foresee_net::eval::{eval_frames, evaluate};
-use foresee_net::predict::{PredictOptions, data_config_of, predict_session};
-use foresee_net::train::{TrainEvent, TrainOptions, TrainOutcome, files};
-use foresee_net::train_config::TrainConfig;
+use foresee_net::evaluation::Calibration;
+use foresee_net::evaluation::{eval_frames, evaluate};
+use foresee_net::inference::{PredictOptions, data_config_of, predict_session};
+use foresee_net::read_meta;
+use foresee_net::training::TrainConfig;
+use foresee_net::training::{TrainEvent, TrainOptions, TrainOutcome, files};
 use foresee_net::{NetConfig, SogmNet, load_checkpoint};
 
 mod bench;
@@ -109,7 +109,7 @@ pub struct TrainArgs {
     /// How steps compute their gradients: `host` (hand-written kernels on the CPU's cores, the
     /// default on the CPU) or `burn` (burn's autodiff: the reference, and the engine on a GPU).
     #[arg(long)]
-    pub engine: Option<foresee_net::train::Engine>,
+    pub engine: Option<foresee_net::training::Engine>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -317,7 +317,7 @@ pub fn train(a: TrainArgs) -> Result<()> {
     };
     let mut frames_done = 0usize;
     let started = std::time::Instant::now();
-    let outcome = foresee_net::train::train(&cfg, &opts, &mut |e| match e {
+    let outcome = foresee_net::training::train(&cfg, &opts, &mut |e| match e {
         TrainEvent::Ready { roots, val_frames, start_step } => {
             for (r, n, d) in roots {
                 crate::progress::note(&bar, a.quiet, format!("{}: {n} usable frames, {d} dynamic", r.display()));
@@ -462,7 +462,7 @@ pub fn eval(c: EvalCommand) -> Result<()> {
                 names.clone(),
             )?
             .with_min_score(a.calibrate_min_score)?;
-            let path = a.calibration_out.clone().unwrap_or_else(|| dir.join(foresee_net::calibrate::FILE));
+            let path = a.calibration_out.clone().unwrap_or_else(|| dir.join(foresee_net::evaluation::CALIBRATION_FILE));
             c.save(&path)?;
             Some((c, path))
         }

@@ -39,7 +39,7 @@ use rand::Rng;
 
 use crate::config::NetConfig;
 use crate::error::Result;
-use crate::fast::Src;
+use crate::fast::RowSource;
 use crate::loss::LossConfig;
 use crate::model::SogmNet;
 use crate::pyramid::InputPyramid;
@@ -137,8 +137,8 @@ impl HostNet {
         let un = self.unet.forward(gv);
         let c0 = self.init_head.i;
         let cells = b * g * g;
-        let init = self.init_head.forward(Src::Rows { x: un.y(), c: c0 }, cells);
-        let merged = self.merge_head.forward(Src::Rows { x: un.y(), c: c0 }, cells);
+        let init = self.init_head.forward(RowSource::Rows { x: un.y(), c: c0 }, cells);
+        let merged = self.merge_head.forward(RowSource::Rows { x: un.y(), c: c0 }, cells);
         mark("U-Net forward");
         // the propagation chain: every block's output kept for the backward pass
         let mut chain: Vec<Vec<ResOut>> = Vec::with_capacity(self.steps.len());
@@ -150,7 +150,7 @@ impl HostNet {
                 outs.push(res.forward(View { x, b, h: g, w: g, c: c0 }));
             }
             let x = outs.last().map_or(un.y(), |o| &o.y[..]);
-            future.push(head.forward(Src::Rows { x, c: c0 }, cells));
+            future.push(head.forward(RowSource::Rows { x, c: c0 }, cells));
             chain.push(outs);
         }
         mark("propagation forward");
@@ -190,7 +190,7 @@ impl HostNet {
         mark("propagation backward");
         let mut d0 = next.unwrap_or_else(|| vec![0.0; cells * c0]);
         for (head, dh) in [(&mut self.init_head, &dl.init), (&mut self.merge_head, &dl.merged)] {
-            head.back_weight(Src::Rows { x: un.y(), c: c0 }, dh, cells);
+            head.back_weight(RowSource::Rows { x: un.y(), c: c0 }, dh, cells);
             d0.iter_mut().zip(head.back_input(dh)).for_each(|(a, b)| *a += b);
         }
         let dgrid = self.unet.backward(gv, un, d0);

@@ -7,7 +7,7 @@ use burn::nn::{BatchNorm, Linear};
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use crate::fast::{Dense, ROWS, Src};
+use crate::fast::{Dense, ROWS, RowSource};
 
 /// A float tensor of the model copied to the host: its id, its shape, its values, and its
 /// gradient when it is trained (a batch norm's running statistics are not).
@@ -109,14 +109,14 @@ impl Lin {
     }
 
     /// `src·W (+ b)` on `n` rows (gathered from a grid when `src` is one).
-    pub(crate) fn forward(&self, src: Src<'_>, n: usize) -> Vec<f32> {
+    pub(crate) fn forward(&self, src: RowSource<'_>, n: usize) -> Vec<f32> {
         self.fwd.run(src, n)
     }
 
     /// [`Lin::forward`] and, per output column, the mean and the sum of squared deviations of
     /// the output (the batch-norm statistics), taken block by block while each block of rows
     /// is still in cache (two passes over the block: no cancellation) and combined in f64.
-    pub(crate) fn forward_stats(&self, src: Src<'_>, n: usize) -> (Vec<f32>, Moments) {
+    pub(crate) fn forward_stats(&self, src: RowSource<'_>, n: usize) -> (Vec<f32>, Moments) {
         let o = self.o;
         let mut z = vec![0.0f32; n * o];
         let parts: Vec<Moments> = z
@@ -131,7 +131,7 @@ impl Lin {
     }
 
     /// `dW += srcᵀ·dy` over rows `r0 .. r0 + rows` (`dy` those rows), into `part` `[i, o]`.
-    pub(crate) fn weight_part(&self, src: Src<'_>, r0: usize, dy: &[f32], part: &mut [f32]) {
+    pub(crate) fn weight_part(&self, src: RowSource<'_>, r0: usize, dy: &[f32], part: &mut [f32]) {
         let rows = dy.len() / self.o;
         let a = src.gather(r0, rows, self.i);
         crate::fast::grad_weights(&a, self.i, dy, self.o, part);
@@ -139,7 +139,7 @@ impl Lin {
 
     /// `dy·Wᵀ` for one block of rows, into `out` `[rows, i]`.
     pub(crate) fn input_part(&self, dy: &[f32], out: &mut [f32]) {
-        self.bwd.block(Src::Rows { x: dy, c: self.o }, 0, out);
+        self.bwd.block(RowSource::Rows { x: dy, c: self.o }, 0, out);
     }
 
     /// Adds per-block weight (and bias) gradient parts, in block order.
@@ -162,7 +162,7 @@ impl Lin {
     }
 
     /// `dW += srcᵀ·dy` and `db += Σ_rows dy` over `n` rows.
-    pub(crate) fn back_weight(&mut self, src: Src<'_>, dy: &[f32], n: usize) {
+    pub(crate) fn back_weight(&mut self, src: RowSource<'_>, dy: &[f32], n: usize) {
         let (i, o) = (self.i, self.o);
         let parts: Vec<Vec<f32>> = (0..blocks(n))
             .into_par_iter()
@@ -449,7 +449,7 @@ impl LinBn {
     }
 
     /// `y = act(BN(src·W (+ bias)) + residual)` on `n` rows, `act` the LeakyReLU of `slope`.
-    pub(crate) fn forward(&self, src: Src<'_>, n: usize, residual: Option<&[f32]>, slope: Option<f32>) -> Normed {
+    pub(crate) fn forward(&self, src: RowSource<'_>, n: usize, residual: Option<&[f32]>, slope: Option<f32>) -> Normed {
         let o = self.lin.o;
         let (z, st) = match &self.bn {
             Some(bn) => {
@@ -488,7 +488,7 @@ impl LinBn {
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn backward(
         &mut self,
-        src: Src<'_>,
+        src: RowSource<'_>,
         out: &Normed,
         y: &[f32],
         dy: Vec<f32>,
@@ -503,7 +503,7 @@ impl LinBn {
     /// [`LinBn::backward`] with every option (see [`BackOpts`]).
     pub(crate) fn backward_with(
         &mut self,
-        src: Src<'_>,
+        src: RowSource<'_>,
         out: &Normed,
         y: &[f32],
         mut dy: Vec<f32>,
@@ -528,7 +528,7 @@ impl LinBn {
                     h.input_part(dfb, &mut tmp);
                     d.iter_mut().zip(&tmp).for_each(|(a, b)| *a += b);
                     let mut w = vec![0.0f32; h.i * h.o];
-                    h.weight_part(Src::Rows { x: y, c: o }, blk * ROWS, dfb, &mut w);
+                    h.weight_part(RowSource::Rows { x: y, c: o }, blk * ROWS, dfb, &mut w);
                     head_part = (w, column_sums_block(dfb, h.o));
                 }
                 if let Some(sl) = slope {

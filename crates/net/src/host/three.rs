@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use crate::backbone::{Backbone, ConvBlock, UnaryBlock};
-use crate::fast::{Lanes, Neighbours, ROWS, ScatterGeo, Src, aggregate, lrelu, scatter_row};
+use crate::fast::{Lanes, Neighbours, ROWS, RowSource, ScatterGeo, aggregate, lrelu, scatter_row};
 use crate::pyramid::InputPyramid;
 
 use super::ops::{Bn, Lin, LinBn, Normed, P, Transpose};
@@ -30,12 +30,12 @@ impl Unary {
     }
 
     pub(crate) fn forward(&self, x: &[f32]) -> Normed {
-        self.lb.forward(Src::Rows { x, c: self.lb.lin.i }, x.len() / self.lb.lin.i, None, self.slope)
+        self.lb.forward(RowSource::Rows { x, c: self.lb.lin.i }, x.len() / self.lb.lin.i, None, self.slope)
     }
 
     /// The gradient of the input `x` from that of the output (`None`: only the weights').
     pub(crate) fn backward(&mut self, x: &[f32], out: &Normed, dy: Vec<f32>, need_dx: bool) -> Option<Vec<f32>> {
-        let src = Src::Rows { x, c: self.lb.lin.i };
+        let src = RowSource::Rows { x, c: self.lb.lin.i };
         self.lb.backward(src, out, &out.y, dy, self.slope, need_dx, false).dx
     }
 
@@ -56,12 +56,12 @@ pub(crate) struct Geo<'a> {
 
 /// A KPConv's aggregation (its weights are a [`LinBn`] of the block).
 #[derive(Clone, Debug)]
-struct Kp {
+struct KpConvLayer {
     lanes: Lanes,
     cin: usize,
 }
 
-impl Kp {
+impl KpConvLayer {
     /// `acc [M, K·Cin]`: per query and kernel point, the influence-weighted sum of its
     /// neighbours' features `x`.
     fn aggregate(&self, x: &[f32], geo: Geo<'_>) -> Vec<f32> {
@@ -78,7 +78,7 @@ impl Kp {
         acc
     }
 
-    /// The adjoint of [`Kp::aggregate`]: the gradient of the support features from that of
+    /// The adjoint of [`KpConvLayer::aggregate`]: the gradient of the support features from that of
     /// `acc`, each support row summing over the queries that read it (the transpose).
     fn scatter(&self, dacc: &[f32], geo: Geo<'_>) -> Vec<f32> {
         let cin = self.cin;
@@ -98,7 +98,7 @@ impl Kp {
 #[derive(Clone, Debug)]
 pub(crate) struct Block {
     unary1: Option<Unary>,
-    kp: Kp,
+    kp: KpConvLayer,
     /// The KPConv's weights with the block's batch norm after them.
     conv: LinBn,
     /// `resnetb`'s output projection (batch norm, no activation of its own: the residual's
@@ -131,7 +131,7 @@ impl Block {
         let conv = &b.conv;
         Self {
             unary1: b.unary1.as_ref().map(Unary::of),
-            kp: Kp { lanes: Lanes::new(&conv.kernel_points, conv.extent_m), cin: conv.in_channels },
+            kp: KpConvLayer { lanes: Lanes::new(&conv.kernel_points, conv.extent_m), cin: conv.in_channels },
             conv: LinBn { lin: Lin::new(P::of(&conv.weight), None), bn: Some(Bn::of(&b.bn, BURN_RULE)) },
             unary2: b
                 .unary2
@@ -159,7 +159,7 @@ impl Block {
         let hin = u1.as_ref().map_or(x, |u| &u.y);
         let acc = self.kp.aggregate(hin, geo);
         let kc = self.conv.lin.i;
-        let mut h = self.conv.forward(Src::Rows { x: &acc, c: kc }, geo.q.len(), None, Some(self.slope));
+        let mut h = self.conv.forward(RowSource::Rows { x: &acc, c: kc }, geo.q.len(), None, Some(self.slope));
         if self.simple {
             let y = std::mem::take(&mut h.y);
             return BlockOut { y, u1, acc, h, u2: None, pool: None, sc: None };
@@ -172,7 +172,8 @@ impl Block {
         // the output projection, the residual and the activation in one pass
         let (mut u2, y) = match &self.unary2 {
             Some(u) => {
-                let mut o = u.forward(Src::Rows { x: &h.y, c: u.lin.i }, geo.q.len(), Some(short), Some(self.slope));
+                let mut o =
+                    u.forward(RowSource::Rows { x: &h.y, c: u.lin.i }, geo.q.len(), Some(short), Some(self.slope));
                 let y = std::mem::take(&mut o.y);
                 (Some(o), y)
             }
@@ -204,7 +205,7 @@ impl Block {
         } else {
             match (&mut self.unary2, &out.u2) {
                 (Some(u), Some(o)) => {
-                    let src = Src::Rows { x: &out.h.y, c: u.lin.i };
+                    let src = RowSource::Rows { x: &out.h.y, c: u.lin.i };
                     let b = u.backward(src, o, &out.y, dy, slope, true, true);
                     (b.dx.unwrap_or_default(), b.du)
                 }
@@ -220,7 +221,7 @@ impl Block {
         let kc = self.conv.lin.i;
         let hy = if self.simple { &out.y } else { &out.h.y };
         let need_hin = need_dx || self.unary1.is_some();
-        let b = self.conv.backward(Src::Rows { x: &out.acc, c: kc }, &out.h, hy, dh, slope, need_hin, false);
+        let b = self.conv.backward(RowSource::Rows { x: &out.acc, c: kc }, &out.h, hy, dh, slope, need_hin, false);
         let dhin = b.dx.map(|dacc| self.kp.scatter(&dacc, geo));
         let mut dx = match (&mut self.unary1, &out.u1) {
             (Some(u), Some(o)) => u.backward(x, o, dhin.unwrap_or_default(), need_dx),

@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use crate::fast::{ROWS, Src, bilinear_taps, concat, out_size, upsample_rows};
+use crate::fast::{ROWS, RowSource, bilinear_taps, concat, out_size, upsample_rows};
 use crate::pyramid::InputPyramid;
 use crate::unet::{ConvBn, PropagationBlock, Resnet2d, Unet};
 
@@ -72,13 +72,13 @@ impl ConvBnH {
         self.lb.width()
     }
 
-    fn src<'a>(&self, v: View<'a>) -> (Src<'a>, usize, usize) {
+    fn src<'a>(&self, v: View<'a>) -> (RowSource<'a>, usize, usize) {
         let s = self.stride;
         let (ho, wo) = (out_size(v.h, s), out_size(v.w, s));
         let src = if self.kernel == 1 && s == 1 {
-            Src::Rows { x: v.x, c: v.c }
+            RowSource::Rows { x: v.x, c: v.c }
         } else {
-            Src::Grid { x: v.x, c: v.c, h: v.h, w: v.w, s, ho, wo, k3: self.kernel == 3 }
+            RowSource::Grid { x: v.x, c: v.c, h: v.h, w: v.w, s, ho, wo, k3: self.kernel == 3 }
         };
         (src, ho, wo)
     }
@@ -122,9 +122,10 @@ impl ConvBnH {
         }
         let o = self.lb.width();
         let dx = match &self.flip {
-            Some(flip) => {
-                flip.run(Src::Grid { x: &b.dz, c: o, h: v.h, w: v.w, s: 1, ho: v.h, wo: v.w, k3: true }, v.b * ho * wo)
-            }
+            Some(flip) => flip.run(
+                RowSource::Grid { x: &b.dz, c: o, h: v.h, w: v.w, s: 1, ho: v.h, wo: v.w, k3: true },
+                v.b * ho * wo,
+            ),
             None => col2im(&self.lb.lin.back_input(&b.dz), v, ho, wo, self.kernel == 3, self.stride),
         };
         match want {
@@ -516,7 +517,7 @@ mod tests {
             let x = values(b * h * w * c, 1);
             let v = View { x: &x, b, h, w, c };
             let width = if k3 { 9 * c } else { c };
-            let src = Src::Grid { x: &x, c, h, w, s, ho, wo, k3 };
+            let src = RowSource::Grid { x: &x, c, h, w, s, ho, wo, k3 };
             let cols = src.gather(0, b * ho * wo, width);
             let y = values(cols.len(), 5);
             let back = col2im(&y, v, ho, wo, k3, s);
@@ -604,7 +605,7 @@ mod timing {
                 c3.flip
                     .as_ref()
                     .unwrap()
-                    .run(Src::Grid { x: &d8, c: 8, h: g, w: g, s: 1, ho: g, wo: g, k3: true }, g * g),
+                    .run(RowSource::Grid { x: &d8, c: 8, h: g, w: g, s: 1, ho: g, wo: g, k3: true }, g * g),
             );
         });
         let (src1, _, _) = e.src(mv);

@@ -11,11 +11,12 @@ use burn::prelude::*;
 use clap::Args;
 use foresee_io::Dataset;
 use foresee_io::ply::PlyReader;
+use foresee_net::NetConfig;
 use foresee_net::data::example::online_cloud;
 use foresee_net::data::{DataConfig, SessionData};
-use foresee_net::fast::FastNet;
-use foresee_net::infer::predict_clouds;
-use foresee_net::{NetConfig, OptimConfig};
+use foresee_net::inference::FastNet;
+use foresee_net::inference::predict_clouds;
+use foresee_net::training::OptimConfig;
 
 /// Arguments of `net bench`.
 #[derive(Debug, Args)]
@@ -48,8 +49,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// The median time of each stage over `reps` runs of `run` (after one warm-up run).
 fn stage_medians(
     reps: usize,
-    mut run: impl FnMut() -> Result<foresee_net::fast::Stages>,
-) -> Result<foresee_net::fast::Stages> {
+    mut run: impl FnMut() -> Result<foresee_net::layers::Stages>,
+) -> Result<foresee_net::layers::Stages> {
     let mut rows: Vec<(&'static str, Vec<f64>)> = Vec::new();
     for rep in 0..=reps.max(1) {
         let stages = run()?;
