@@ -1,7 +1,7 @@
 //! The whole runs the `foresee` command starts, as library functions: PointMap on a stored
 //! session ([`slam_run`]), the demo's eight stages ([`demo`]), the lifelong-learning study of
-//! the paper's Table IV ([`lifelong`]), the DeepSOGM factory of the closed loop ([`deep`]) and
-//! the demo's HTML report ([`report`]).
+//! the paper's Table IV ([`lifelong`]), the DeepSOGM factory of the closed loop ([`deep`]), the
+//! demo's HTML report ([`report`]) and a session as one coloured PLY ([`export_ply`]).
 //!
 //! They sit above the algorithm crates and below the command line: each takes its options as
 //! a struct, reports what it does to an [`Observer`] (lines of text and the progress of named
@@ -11,6 +11,7 @@
 pub mod deep;
 pub mod demo;
 mod error;
+pub mod export_ply;
 pub mod lifelong;
 mod observe;
 pub mod pictures;
