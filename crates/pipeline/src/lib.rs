@@ -13,6 +13,7 @@ pub mod demo;
 mod error;
 pub mod export_ply;
 pub mod lifelong;
+pub mod net_bench;
 mod observe;
 pub mod pictures;
 pub mod report;
