@@ -30,4 +30,4 @@ pub use error::{SimError, WorldError};
 pub use robot::{Contact, DiffDrive, Odometry, Pose2, RobotState};
 pub use sim::Simulation;
 pub use tour::{TourController, TourStatus};
-pub use world::{World, WorldInstance, builtin_world, generate_world};
+pub use world::{FloorKind, World, WorldInstance, builtin_world, generate_floor, generate_world};

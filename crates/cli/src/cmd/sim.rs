@@ -34,8 +34,8 @@ pub enum KindArg {
 /// Arguments of `sim record`.
 #[derive(Debug, Args)]
 pub struct RecordArgs {
-    /// Built-in world (`atrium`, `hall`), `random:<seed>` for a generated variant, or a
-    /// world TOML file.
+    /// Built-in world (`atrium`, `hall`), a generated plan (`random:<seed>`, or
+    /// `random:<kind>:<seed>` with kind `hall`, `offices`, `l` or `t`), or a world TOML file.
     #[arg(long, default_value = "atrium")]
     pub world: String,
     /// Seed of the crowd, odometry and lidar noise.
@@ -115,11 +115,8 @@ pub fn load_world(spec: &str) -> Result<(String, World)> {
     if foresee_sim::world::BUILTIN_WORLDS.contains(&spec) {
         return Ok((spec.to_string(), builtin_world(spec)?));
     }
-    if let Some(seed) = spec.strip_prefix("random:") {
-        let seed: u64 =
-            seed.parse().with_context(|| format!("'{spec}': the seed after 'random:' must be an integer"))?;
-        let world = foresee_sim::generate_world(seed, &foresee_sim::world::GeneratorParams::default())?;
-        return Ok((format!("random-{seed}"), world));
+    if let Some(generated) = foresee_sim::world::generated_world(spec) {
+        return Ok(generated?);
     }
     let path = PathBuf::from(spec);
     if !path.exists() {

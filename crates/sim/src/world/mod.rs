@@ -1,12 +1,15 @@
 //! Buildings: the TOML description ([`World`]), its validation, its random furniture
-//! resolved into a [`WorldInstance`], the built-in worlds and a random generator.
+//! resolved into a [`WorldInstance`], the built-in worlds and the generators of random
+//! rectangular halls and floor plans (offices, L and T shapes).
 
+mod floorplan;
 mod furniture;
 mod generate;
 mod instance;
 mod spec;
 mod validate;
 
+pub use floorplan::{FloorKind, FloorParams, generate_floor, generated_world};
 pub use furniture::BUILDING_OWNER;
 pub use generate::{GeneratorParams, generate_world};
 pub use instance::{GoalField, OBSTACLE_REACH_M, RoomArea, WorldInstance};
