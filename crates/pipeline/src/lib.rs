@@ -1,6 +1,7 @@
 //! The whole runs the `foresee` command starts, as library functions: PointMap on a stored
 //! session ([`slam_run`]), the demo's eight stages ([`demo`]), the lifelong-learning study of
-//! the paper's Table IV ([`lifelong`]), the DeepSOGM factory of the closed loop ([`deep`]), the
+//! the paper's Table IV ([`lifelong`]), the generalization study on generated buildings
+//! ([`generalize`]), the DeepSOGM factory of the closed loop ([`deep`]), the
 //! demo's HTML report ([`report`]) and a session as one coloured PLY ([`export_ply`]).
 //!
 //! They sit above the algorithm crates and below the command line: each takes its options as
@@ -12,6 +13,7 @@ pub mod deep;
 pub mod demo;
 mod error;
 pub mod export_ply;
+pub mod generalize;
 pub mod lifelong;
 pub mod net_bench;
 mod observe;

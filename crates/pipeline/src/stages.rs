@@ -87,8 +87,24 @@ pub fn annotate_progress(obs: &dyn Observer, e: foresee_annotate::ProgressEvent<
     }
 }
 
+/// The quality of one annotated session against the simulator's truth.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct AnnotationRow {
+    /// The session.
+    pub session: String,
+    /// Its frames.
+    pub frames: usize,
+    /// Ground, permanent, movable and dynamic, in that order.
+    pub classes: Vec<foresee_annotate::ClassMetrics>,
+    /// Share of the points labelled uncertain.
+    pub uncertain_fraction: f64,
+    /// Share of the true future occupancy the SOGM points cover, when known.
+    pub sogm_coverage: Option<f64>,
+}
+
 /// Map build (mapping + refinement sessions), annotation of the crowd sessions and the
-/// evaluation of the labels against the simulator's truth, as `dir/summary.{md,json}`.
+/// evaluation of the labels against the simulator's truth, as `dir/summary.{md,json}`;
+/// returns the evaluation of each crowd session.
 pub fn annotation_stage(
     dataset: &Dataset,
     mapping: &str,
@@ -96,7 +112,7 @@ pub fn annotation_stage(
     crowds: &[String],
     plan: &AnnotationPlan,
     obs: &dyn Observer,
-) -> Result<()> {
+) -> Result<Vec<AnnotationRow>> {
     use foresee_annotate::{
         AnnotateConfig, AnnotateOptions, LoadedMap, MapBuildConfig, MapBuildOptions, SessionOutcome, annotate_sessions,
         build_map, evaluate_session,
@@ -144,7 +160,7 @@ pub fn annotation_stage(
          |---|---:|---|---|---|---|---:|---:|\n",
     );
     let f = |v: Option<f64>| v.map_or_else(|| "-".into(), |x| format!("{x:.3}"));
-    let mut rows = Vec::new();
+    let (mut rows, mut out) = (Vec::new(), Vec::new());
     for r in &reports {
         if let SessionOutcome::Failed(why) = &r.outcome {
             refuse!("annotation of {} failed: {why}", r.session);
@@ -166,12 +182,19 @@ pub fn annotation_stage(
             "session": r.session, "frames": r.frames, "stage_s": r.stage_s,
             "classes": cls, "uncertain_fraction": ev.confusion.uncertain_fraction(), "sogm_coverage": cover,
         }));
+        out.push(AnnotationRow {
+            session: r.session.clone(),
+            frames: r.frames,
+            classes: cls,
+            uncertain_fraction: ev.confusion.uncertain_fraction(),
+            sogm_coverage: cover,
+        });
     }
     obs.line(md.trim_end());
     obs.line(&format!("  annotated {} sessions in {:.0} s", reports.len(), t0.elapsed().as_secs_f64()));
     write_text(&dir.join("summary.md"), &md)?;
     write_json(&dir.join("summary.json"), &serde_json::Value::Array(rows))?;
-    Ok(())
+    Ok(out)
 }
 
 /// What one training reads: the dataset roots, its training sessions in them, and the

@@ -21,6 +21,9 @@ use foresee_pipeline::lifelong::{LifelongOptions, Recipe, run_lifelong};
 pub enum ExperimentCommand {
     /// Lifelong learning (paper Table IV): more and more diverse data → better predictions.
     Lifelong(LifelongArgs),
+    /// The whole pipeline on generated buildings (offices, L and T plans): ATE, label IoU and
+    /// a navigation comparison per world, their spread, and the worlds that miss a goal.
+    Generalize(GeneralizeArgs),
 }
 
 /// Arguments of `experiment lifelong`.
@@ -87,6 +90,33 @@ pub struct LifelongArgs {
     pub recipe: RecipeArg,
 }
 
+/// Arguments of `experiment generalize`.
+#[derive(Debug, Args)]
+pub struct GeneralizeArgs {
+    /// Output folder: one folder per world, the tables.
+    #[arg(long, default_value = "out/generalize")]
+    pub out: PathBuf,
+    /// Number of worlds (seeds SEED, SEED + 1, …).
+    #[arg(long, default_value_t = 10, value_parser = super::at_least_one::<usize>)]
+    pub worlds: usize,
+    /// Seed of the first world. The documented table uses 100; keep other seeds (900 and up)
+    /// for development.
+    #[arg(long, default_value_t = 100)]
+    pub seed: u64,
+    /// Short sessions and one navigation run per method (a smoke test, not results).
+    #[arg(long)]
+    pub quick: bool,
+    /// Navigation runs per method (default 2; --quick 1).
+    #[arg(long, value_parser = super::at_least_one::<usize>)]
+    pub runs: Option<usize>,
+    /// Crowd density of the crowd session and the navigation runs, people per m².
+    #[arg(long, default_value_t = 0.10, value_parser = super::crowd_density)]
+    pub density: f64,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
 /// The training recipe (`--recipe`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum RecipeArg {
@@ -98,7 +128,10 @@ pub enum RecipeArg {
 
 /// Runs the experiment.
 pub fn run(c: ExperimentCommand) -> Result<()> {
-    let ExperimentCommand::Lifelong(a) = c;
+    let a = match c {
+        ExperimentCommand::Lifelong(a) => a,
+        ExperimentCommand::Generalize(g) => return generalize(g),
+    };
     let opts = LifelongOptions {
         out: a.out,
         quick: a.quick,
@@ -122,5 +155,22 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
         print!("{}", table.markdown);
     }
     println!("table: {}", table.path.display());
+    Ok(())
+}
+
+/// Runs `experiment generalize`.
+fn generalize(g: GeneralizeArgs) -> Result<()> {
+    use foresee_pipeline::generalize::{GeneralizeOptions, run_generalize};
+    let opts = GeneralizeOptions {
+        out: g.out,
+        worlds: g.worlds,
+        seed: g.seed,
+        quick: g.quick,
+        runs: g.runs,
+        density_per_m2: g.density,
+    };
+    let report = run_generalize(&opts, &crate::progress::Bars::new(g.quiet))?;
+    print!("{}", report.markdown);
+    println!("table: {}", report.path.display());
     Ok(())
 }
