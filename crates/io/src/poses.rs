@@ -73,7 +73,9 @@ pub fn write_poses(path: &Path, traj: &Trajectory) -> Result<(), PlyError> {
     let mut cols: [Vec<f64>; 8] = std::array::from_fn(|_| Vec::with_capacity(n));
     for (stamp, pose) in traj.iter() {
         let t = pose.translation.vector;
-        let q = pose.rotation.coords;
+        // a unit quaternion drifts off unit norm through long chains of products: the file
+        // holds the rotation it represents
+        let q = pose.rotation.quaternion().normalize().coords;
         for (c, v) in cols.iter_mut().zip([t.x, t.y, t.z, q.x, q.y, q.z, q.w, stamp.as_secs_f64()]) {
             c.push(v);
         }

@@ -195,8 +195,26 @@ pub fn run_generalize(a: &GeneralizeOptions, obs: &dyn Observer) -> Result<Gener
             rows.push(r);
             continue;
         }
-        let row = run_world(&spec, &dir, a, runs, obs).within_with(|| format!("world {spec}"))?;
-        write_json(&done, &serde_json::to_value(&row)?)?;
+        // a world where a stage fails is a result too: its row names the failure
+        let row = run_world(&spec, &dir, a, runs, obs).unwrap_or_else(|e| {
+            let why = error_chain(&e);
+            obs.warn(&format!("{spec}: {why}"));
+            WorldRow {
+                spec: spec.clone(),
+                kind: kind.name().to_string(),
+                rooms: 0,
+                slam_ate_m: None,
+                loc_ate_m: None,
+                iou: [None; 4],
+                uncertain: 0.0,
+                nav: Vec::new(),
+                failures: vec![format!("the pipeline failed: {why}")],
+            }
+        });
+        // a failed world is tried again by the next run
+        if !row.failures.iter().any(|f| f.starts_with("the pipeline failed")) {
+            write_json(&done, &serde_json::to_value(&row)?)?;
+        }
         rows.push(row);
     }
     let markdown = markdown(&rows, a, runs);
@@ -204,6 +222,17 @@ pub fn run_generalize(a: &GeneralizeOptions, obs: &dyn Observer) -> Result<Gener
     write_text(&path, &markdown)?;
     write_json(&a.out.join("table.json"), &serde_json::to_value(&rows)?)?;
     Ok(GeneralizeReport { worlds: rows, markdown, path })
+}
+
+/// `e` and its causes, `: `-separated.
+fn error_chain(e: &crate::PipelineError) -> String {
+    let mut parts = vec![e.to_string()];
+    let mut source = std::error::Error::source(e);
+    while let Some(c) = source {
+        parts.push(c.to_string());
+        source = c.source();
+    }
+    parts.join(": ")
 }
 
 /// The whole pipeline in one world.
