@@ -48,6 +48,13 @@ pub struct Trajectory {
     world_from_body: Vec<Iso3>,
 }
 
+/// `pose` with its rotation renormalized to a unit quaternion. Products of unit quaternions
+/// drift off the unit norm in floating point; a drifted one no longer inverts by its
+/// conjugate, which the pose algebra assumes.
+pub fn renormalized(pose: &Iso3) -> Iso3 {
+    Iso3::from_parts(pose.translation, UnitQuaternion::new_normalize(pose.rotation.into_inner()))
+}
+
 /// True when every component of the pose is finite.
 pub fn pose_is_finite(pose: &Iso3) -> bool {
     pose.translation.vector.iter().all(|v| v.is_finite()) && pose.rotation.coords.iter().all(|v| v.is_finite())

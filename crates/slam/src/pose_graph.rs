@@ -243,7 +243,7 @@ pub fn optimize_poses(
             return Err(PoseGraphError::BadSigma { edge: k, sigma_t: e.sigma_t_m, sigma_r: e.sigma_r_rad });
         }
     }
-    let mut x = poses.to_vec();
+    let mut x: Vec<Iso3> = poses.iter().map(foresee_core::pose::renormalized).collect();
     let initial_cost = cost(&x, edges);
     if n < 2 || edges.is_empty() {
         return Ok(PoseGraphSolution { poses: x, initial_cost, final_cost: initial_cost, iterations: 0 });
@@ -372,6 +372,35 @@ mod tests {
 
     fn edge(poses: &[Iso3], i: usize, j: usize, st: f64, sr: f64) -> PoseEdge {
         PoseEdge { i, j, i_from_j: poses[i].inverse() * poses[j], sigma_t_m: st, sigma_r_rad: sr }
+    }
+
+    /// Poses whose quaternions drifted off the unit norm (as long products of them do) are
+    /// optimized as the rotations they stand for: a drifted quaternion's conjugate is not its
+    /// inverse, and fed as is it turned consistent loop edges into metres of pose moves.
+    #[test]
+    fn drifted_quaternions_are_optimized_as_their_rotations() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let truth = random_chain(&mut rng, 30, 0.5, 0.1);
+        let mut edges: Vec<PoseEdge> = (1..30).map(|k| edge(&truth, k - 1, k, 0.05, 0.01)).collect();
+        edges.push(edge(&truth, 0, 29, 0.05, 0.01));
+        edges.push(edge(&truth, 5, 20, 0.05, 0.01));
+        // the same poses with their quaternions scaled by 1 − 2 % … 1 + 2 %
+        let drifted: Vec<Iso3> = truth
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let scale = 1.0 + 0.02 * ((k as f64) * 0.7).sin();
+                let q = nalgebra::Unit::new_unchecked(p.rotation.into_inner() * scale);
+                Iso3::from_parts(p.translation, q)
+            })
+            .collect();
+        let sol = optimize_poses(&drifted, &edges, 20).unwrap();
+        assert!(sol.initial_cost < 1e-12, "the edges agree with the rotations: {}", sol.initial_cost);
+        for (p, t) in sol.poses.iter().zip(&truth) {
+            assert!((p.rotation.norm() - 1.0).abs() < 1e-12);
+            assert!((p.translation.vector - t.translation.vector).norm() < 1e-9);
+            assert!(p.rotation.angle_to(&t.rotation) < 1e-9);
+        }
     }
 
     #[test]

@@ -487,7 +487,7 @@ impl PointMap {
         }
         prep.times_s = None;
         self.keyframes.push(KeyFrame { stamp, frame: prep });
-        self.poses.push(world_from_sensor);
+        self.poses.push(foresee_core::pose::renormalized(&world_from_sensor));
     }
 
     fn try_loop_closure<R: Rng + ?Sized>(&mut self, result: &mut FrameResult, rng: &mut R) -> Result<(), SlamError> {
