@@ -487,6 +487,10 @@ impl PointMap {
         }
         prep.times_s = None;
         self.keyframes.push(KeyFrame { stamp, frame: prep });
+        let drift = (world_from_sensor.rotation.norm() - 1.0).abs();
+        if drift > 1e-9 {
+            log::debug!("frame {}: rotation quaternion norm off by {drift:.2e}, renormalized", self.frame_count);
+        }
         self.poses.push(foresee_core::pose::renormalized(&world_from_sensor));
     }
 
@@ -550,7 +554,7 @@ impl PointMap {
             m.prev_end = m.prev_end.map(|(p, t)| (correction * p, t));
             m.last_stamp_pose = correction * m.last_stamp_pose;
         }
-        self.poses = corrected;
+        self.poses = corrected.iter().map(foresee_core::pose::renormalized).collect();
         if moved > f64::from(self.config.map.voxel_m) / 3.0 {
             self.map = loop_closure::build_map(&self.keyframes, &self.poses, 0..self.keyframes.len(), &self.config.map);
         }
