@@ -413,17 +413,22 @@ fn spread_table(
             md += &format!("| *{name}* | - | - |{}\n", score_cells(list, worlds));
         }
     }
-    let json = serde_json::json!({
+    let mut json = budget_json(cfg);
+    json["seeds"] = serde_json::json!(per_seed.iter().map(|(s, _)| *s).collect::<Vec<_>>());
+    json["rows"] = serde_json::json!(rows_json);
+    json["baselines"] = serde_json::json!(first.first().map(|r| &r.baselines));
+    (md, json)
+}
+
+/// The training budget and recipe every table's JSON starts with.
+fn budget_json(cfg: &TrainConfig) -> serde_json::Value {
+    serde_json::json!({
         "epochs": cfg.epochs,
         "steps_per_epoch": cfg.steps_per_epoch,
         "session_frames": cfg.sampler.session_frames,
         "warmup_steps": cfg.optim.warmup_steps,
         "ema_decay": cfg.optim.ema_decay,
-        "seeds": per_seed.iter().map(|(s, _)| *s).collect::<Vec<_>>(),
-        "rows": rows_json,
-        "baselines": first.first().map(|r| serde_json::json!(r.baselines)),
-    });
-    (md, json)
+    })
 }
 
 /// The default `--eval-every` (outside `--quick`).
@@ -620,15 +625,9 @@ pub fn run_lifelong(a: &LifelongOptions, obs: &dyn Observer) -> Result<Table> {
         let budget = format!("{}x{}{suffix}", cfg.epochs, cfg.steps_per_epoch);
         obs.line("[3/3] table");
         let md = markdown(&results, &worlds, &cfg);
-        let json = serde_json::json!({
-            "epochs": cfg.epochs,
-            "steps_per_epoch": cfg.steps_per_epoch,
-            "session_frames": cfg.sampler.session_frames,
-            "warmup_steps": cfg.optim.warmup_steps,
-            "ema_decay": cfg.optim.ema_decay,
-            "seed": cfg.seed,
-            "rows": results
-        });
+        let mut json = budget_json(&cfg);
+        json["seed"] = serde_json::json!(cfg.seed);
+        json["rows"] = serde_json::to_value(&results)?;
         // The latest table, and a copy named by its budget that later runs of other budgets keep.
         for name in ["table".to_string(), format!("table_{budget}")] {
             write_text(&a.out.join(format!("{name}.md")), &md)?;

@@ -18,7 +18,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::generate::{GeneratorParams, generate_world};
+use super::generate::{GeneratorParams, Reserved, generate_world, range_u};
 use super::spec::{CylinderItem, Goal, ItemCategory, Rect, RobotStart, Room, TableSlot, Tour, Wall, World};
 use crate::error::WorldError;
 
@@ -216,10 +216,6 @@ struct Zone {
 fn cells_of(rng: &mut ChaCha8Rng, r: [f64; 2]) -> i32 {
     let (a, b) = ((r[0] / CELL_M).round() as i32, (r[1] / CELL_M).round() as i32);
     if b > a { rng.random_range(a..=b) } else { a }
-}
-
-fn count(rng: &mut ChaCha8Rng, r: [u32; 2]) -> u32 {
-    if r[1] > r[0] { rng.random_range(r[0]..=r[1]) } else { r[0] }
 }
 
 /// Rooms of random widths along one side of a corridor span `[s0, s1)` (cells along the
@@ -430,15 +426,6 @@ fn opposite(s: Side) -> Side {
     }
 }
 
-/// Discs kept free of new items.
-struct Reserved(Vec<(Point2<f64>, f64)>);
-
-impl Reserved {
-    fn free(&self, p: Point2<f64>, r: f64) -> bool {
-        self.0.iter().all(|(c, rc)| (p - c).norm() > r + rc)
-    }
-}
-
 /// The point `inside` metres into a room from the middle of its doorway (negative: out onto
 /// its corridor).
 fn inside_door(z: &Zone, inside: f64) -> Option<Point2<f64>> {
@@ -456,7 +443,7 @@ fn inside_door(z: &Zone, inside: f64) -> Option<Point2<f64>> {
 
 fn draw(rng: &mut ChaCha8Rng, kind: FloorKind, p: &FloorParams, seed: u64, attempt: u32) -> World {
     let zones = layout(rng, kind, p);
-    let n_doors = count(rng, p.closed_doors);
+    let n_doors = range_u(rng, p.closed_doors);
     let (walls, doors) = walls_of(rng, &zones, n_doors);
     let mut reserved = Reserved(Vec::new());
     let mut goals = Vec::new();
@@ -496,7 +483,7 @@ fn draw(rng: &mut ChaCha8Rng, kind: FloorKind, p: &FloorParams, seed: u64, attem
     for z in zones.iter().filter(|z| z.room.is_some()) {
         let Some((door_side, _)) = z.room else { continue };
         let r = z.cells.rect();
-        for k in 0..count(rng, p.desks_per_room) {
+        for k in 0..range_u(rng, p.desks_per_room) {
             let sides: Vec<Side> =
                 [Side::South, Side::North, Side::West, Side::East].into_iter().filter(|&s| s != door_side).collect();
             let side = sides[rng.random_range(0..sides.len())];
@@ -549,7 +536,7 @@ fn draw(rng: &mut ChaCha8Rng, kind: FloorKind, p: &FloorParams, seed: u64, attem
             })
         })
     };
-    let cylinders: Vec<CylinderItem> = (0..count(rng, p.columns))
+    let cylinders: Vec<CylinderItem> = (0..range_u(rng, p.columns))
         .filter_map(|k| {
             place(rng, 0.3, 0.8).map(|c| CylinderItem {
                 name: format!("column{k}"),
@@ -561,7 +548,7 @@ fn draw(rng: &mut ChaCha8Rng, kind: FloorKind, p: &FloorParams, seed: u64, attem
             })
         })
         .collect();
-    for k in 0..count(rng, p.lobby_tables) {
+    for k in 0..range_u(rng, p.lobby_tables) {
         let yaw_deg = if rng.random_bool(0.5) { 0.0 } else { 90.0 };
         if let Some(c) = place(rng, 1.0, 0.6) {
             table_slots.push(TableSlot {

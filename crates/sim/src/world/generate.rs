@@ -67,15 +67,15 @@ fn range_f(rng: &mut ChaCha8Rng, r: [f64; 2]) -> f64 {
     if r[1] > r[0] { rng.random_range(r[0]..r[1]) } else { r[0] }
 }
 
-fn range_u(rng: &mut ChaCha8Rng, r: [u32; 2]) -> u32 {
+pub(super) fn range_u(rng: &mut ChaCha8Rng, r: [u32; 2]) -> u32 {
     if r[1] > r[0] { rng.random_range(r[0]..=r[1]) } else { r[0] }
 }
 
 /// Discs kept free of new items.
-struct Reserved(Vec<(Point2<f64>, f64)>);
+pub(super) struct Reserved(pub(super) Vec<(Point2<f64>, f64)>);
 
 impl Reserved {
-    fn free(&self, p: Point2<f64>, r: f64) -> bool {
+    pub(super) fn free(&self, p: Point2<f64>, r: f64) -> bool {
         self.0.iter().all(|(c, rc)| (p - c).norm() > r + rc)
     }
 }
