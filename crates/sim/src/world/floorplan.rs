@@ -524,18 +524,7 @@ fn draw(rng: &mut ChaCha8Rng, kind: FloorKind, p: &FloorParams, seed: u64, attem
             });
         }
     }
-    let mut place = |rng: &mut ChaCha8Rng, r: f64, keep: f64| {
-        (0..200).find_map(|_| {
-            let q = Point2::new(
-                rng.random_range(lr.min[0] + 1.0 + r..lr.max[0] - 1.0 - r),
-                rng.random_range(lr.min[1] + 1.0 + r..lr.max[1] - 1.0 - r),
-            );
-            reserved.free(q, r).then(|| {
-                reserved.0.push((q, r + keep));
-                q
-            })
-        })
-    };
+    let mut place = |rng: &mut ChaCha8Rng, r: f64, keep: f64| reserved.place(rng, lr.min, lr.max, r, keep);
     let cylinders: Vec<CylinderItem> = (0..range_u(rng, p.columns))
         .filter_map(|k| {
             place(rng, 0.3, 0.8).map(|c| CylinderItem {

@@ -78,6 +78,28 @@ impl Reserved {
     pub(super) fn free(&self, p: Point2<f64>, r: f64) -> bool {
         self.0.iter().all(|(c, rc)| (p - c).norm() > r + rc)
     }
+
+    /// A free disc of radius `r` in the box `[lo, hi]` shrunk by 1 m (200 draws at most),
+    /// reserved with `keep` metres more around it.
+    pub(super) fn place(
+        &mut self,
+        rng: &mut ChaCha8Rng,
+        lo: [f64; 2],
+        hi: [f64; 2],
+        r: f64,
+        keep: f64,
+    ) -> Option<Point2<f64>> {
+        (0..200).find_map(|_| {
+            let q = Point2::new(
+                range_f(rng, [lo[0] + 1.0 + r, hi[0] - 1.0 - r]),
+                range_f(rng, [lo[1] + 1.0 + r, hi[1] - 1.0 - r]),
+            );
+            self.free(q, r).then(|| {
+                self.0.push((q, r + keep));
+                q
+            })
+        })
+    }
 }
 
 fn wall(name: String, a: Point2<f64>, b: Point2<f64>) -> Wall {
@@ -125,15 +147,7 @@ fn draw(rng: &mut ChaCha8Rng, p: &GeneratorParams, seed: u64, attempt: u32) -> W
     reserved.0.push((inner, 1.0));
     let robot = Point2::new(range_f(rng, [1.5, sx - 1.5]), range_f(rng, [1.5, sy - 1.5]));
     reserved.0.push((robot, 1.2));
-    let mut place = |rng: &mut ChaCha8Rng, r: f64, keep: f64| {
-        (0..200).find_map(|_| {
-            let q = Point2::new(range_f(rng, [1.0 + r, sx - 1.0 - r]), range_f(rng, [1.0 + r, sy - 1.0 - r]));
-            reserved.free(q, r).then(|| {
-                reserved.0.push((q, r + keep));
-                q
-            })
-        })
-    };
+    let mut place = |rng: &mut ChaCha8Rng, r: f64, keep: f64| reserved.place(rng, [0.0, 0.0], [sx, sy], r, keep);
     let cylinders = (0..range_u(rng, p.pillars))
         .filter_map(|k| {
             place(rng, 0.3, 0.8).map(|c| CylinderItem {
