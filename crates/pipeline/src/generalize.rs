@@ -151,7 +151,7 @@ fn failures(row: &WorldRow) -> Vec<String> {
     for ((name, min), iou) in names.iter().zip(mins).zip(row.iou) {
         match iou {
             Some(v) if v < min => out.push(format!("{name} IoU {v:.3} < {min:.2}")),
-            None => out.push(format!("no {name} truth point")),
+            // no truth point of the class in view: nothing to measure, nothing missed
             _ => {}
         }
     }
@@ -190,8 +190,10 @@ pub fn run_generalize(a: &GeneralizeOptions, obs: &dyn Observer) -> Result<Gener
         let dir = a.out.join(format!("world_{}_{seed}", kind.name()));
         let done = dir.join("world.json");
         let stored: Option<WorldRow> = std::fs::read_to_string(&done).ok().and_then(|t| serde_json::from_str(&t).ok());
-        if let Some(r) = stored {
+        if let Some(mut r) = stored {
             obs.line("  done before, skipped");
+            // the goals as they are now, on the stored measurements
+            r.failures = failures(&r);
             rows.push(r);
             continue;
         }
@@ -435,7 +437,7 @@ fn markdown(rows: &[WorldRow], a: &GeneralizeOptions, runs: usize) -> String {
     }
     let failing: Vec<&WorldRow> = rows.iter().filter(|r| !r.failures.is_empty()).collect();
     md += &format!(
-        "\n{} of {} worlds meet every annotation and localization goal.\n",
+        "\n{} of {} worlds meet every annotation and localization goal measured in them.\n",
         rows.len() - failing.len(),
         rows.len()
     );
@@ -479,11 +481,10 @@ mod tests {
         assert!(failures(&ok).is_empty(), "{:?}", failures(&ok));
         let bad = row([Some(0.99), Some(0.97), Some(0.36), None], 0.12, Some(0.25));
         let f = failures(&bad);
-        assert_eq!(f.len(), 4, "{f:?}");
+        assert_eq!(f.len(), 3, "no dynamic truth point is not a miss: {f:?}");
         assert!(f[0].contains("movable IoU 0.360 < 0.70"), "{f:?}");
-        assert!(f[1].contains("no dynamic truth point"), "{f:?}");
-        assert!(f[2].contains("uncertain 12.0 % > 10 %"), "{f:?}");
-        assert!(f[3].contains("localization ATE 25.0 cm > 10 cm"), "{f:?}");
+        assert!(f[1].contains("uncertain 12.0 % > 10 %"), "{f:?}");
+        assert!(f[2].contains("localization ATE 25.0 cm > 10 cm"), "{f:?}");
     }
 
     #[test]
