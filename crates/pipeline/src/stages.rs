@@ -14,14 +14,12 @@ use crate::refuse;
 
 /// Writes `v` as pretty JSON, atomically.
 pub fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
-    foresee_io::atomic::write_bytes_atomic(path, serde_json::to_string_pretty(v)?.as_bytes())?;
-    Ok(())
+    write_text(path, &serde_json::to_string_pretty(v)?)
 }
 
 /// Writes `text` atomically.
 pub fn write_text(path: &Path, text: &str) -> Result<()> {
-    foresee_io::atomic::write_bytes_atomic(path, text.as_bytes())?;
-    Ok(())
+    write_bytes(path, text.as_bytes())
 }
 
 /// Records `plan` ([`foresee_record::record_plan`]) with a task per session and a line per
