@@ -79,6 +79,8 @@ failed_from!(
     foresee_net::data::DataError,
     foresee_nav::NavError,
     foresee_sogm::SogmError,
+    foresee_sogm::PredictError,
+    foresee_risk::RiskError,
     foresee_viz::VizError,
 );
 

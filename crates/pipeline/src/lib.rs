@@ -17,6 +17,7 @@ pub mod generalize;
 pub mod lifelong;
 pub mod net_bench;
 mod observe;
+pub mod onboard;
 pub mod pictures;
 pub mod report;
 pub mod slam_run;

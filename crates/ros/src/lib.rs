@@ -7,6 +7,8 @@
 
 pub mod bag;
 pub mod cloud;
+pub mod defs;
+pub mod encode;
 pub mod import;
 pub mod msg;
 pub mod wire;

@@ -41,7 +41,7 @@ pub struct Header {
     pub frame_id: String,
 }
 
-fn header(r: &mut Reader<'_>) -> Result<Header, WireError> {
+pub(crate) fn header(r: &mut Reader<'_>) -> Result<Header, WireError> {
     Ok(Header { seq: r.u32("header.seq")?, stamp: r.time("header.stamp")?, frame_id: r.string("header.frame_id")? })
 }
 
@@ -199,7 +199,7 @@ impl RawPose {
     }
 }
 
-fn raw_pose(r: &mut Reader<'_>, position: &'static str, orientation: &'static str) -> Result<RawPose, WireError> {
+pub(crate) fn raw_pose(r: &mut Reader<'_>, position: &'static str, orientation: &'static str) -> Result<RawPose, WireError> {
     Ok(RawPose { position: r.f64s::<3>(position)?, orientation: r.f64s::<4>(orientation)? })
 }
 

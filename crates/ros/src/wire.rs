@@ -27,6 +27,14 @@ pub enum WireError {
         /// Its offset.
         offset: usize,
     },
+    /// A field holds a value its message does not allow.
+    #[error("field '{field}': {reason}")]
+    Invalid {
+        /// The field.
+        field: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
     /// Bytes remain after the last field.
     #[error("{left} bytes left after the last field (payload of {len} bytes)")]
     Trailing {
@@ -80,6 +88,11 @@ impl<'a> Reader<'a> {
     /// A `uint32`.
     pub fn u32(&mut self, field: &'static str) -> Result<u32, WireError> {
         Ok(u32::from_le_bytes(self.array(field)?))
+    }
+
+    /// A `float32`.
+    pub fn f32(&mut self, field: &'static str) -> Result<f32, WireError> {
+        Ok(f32::from_le_bytes(self.array(field)?))
     }
 
     /// A `float64`.
@@ -150,6 +163,18 @@ impl Writer {
         self
     }
 
+    /// A `uint16`.
+    pub fn u16(&mut self, v: u16) -> &mut Self {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+
+    /// A `float32`.
+    pub fn f32(&mut self, v: f32) -> &mut Self {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+
     /// A `float64`.
     pub fn f64(&mut self, v: f64) -> &mut Self {
         self.buf.extend_from_slice(&v.to_le_bytes());
@@ -167,6 +192,12 @@ impl Writer {
     pub fn string(&mut self, s: &str) -> &mut Self {
         self.u32(s.len() as u32);
         self.buf.extend_from_slice(s.as_bytes());
+        self
+    }
+
+    /// Bytes as they are (a fixed-size array, or a blob laid out by the caller).
+    pub fn raw(&mut self, v: &[u8]) -> &mut Self {
+        self.buf.extend_from_slice(v);
         self
     }
 
