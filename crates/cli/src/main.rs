@@ -92,6 +92,9 @@ enum Command {
     /// Import recordings from other tools as sessions (ROS 1 bags).
     #[command(subcommand)]
     Import(cmd::import::ImportCommand),
+    /// foresee on a ROS 1 robot (`ros node`: the onboard system as a node).
+    #[command(subcommand)]
+    Ros(cmd::ros::RosCommand),
     /// The paper's studies that train several networks (lifelong learning, Table IV).
     #[command(subcommand)]
     Experiment(cmd::lifelong::ExperimentCommand),
@@ -160,5 +163,6 @@ fn run(cli: Cli) -> Result<()> {
         Command::Experiment(c) => cmd::lifelong::run(c),
         Command::Export(c) => cmd::export::run(c),
         Command::Import(c) => cmd::import::run(c),
+        Command::Ros(c) => cmd::ros::run(c),
     }
 }

@@ -216,13 +216,15 @@ impl Onboard {
         let points = r.aligned;
 
         let sensor = map_from_sensor.translation.vector;
-        let xyz: Vec<[f64; 3]> =
-            (0..points.len()).map(|i| [f64::from(points.x[i]), f64::from(points.y[i]), f64::from(points.z[i])]).collect();
+        let xyz: Vec<[f64; 3]> = (0..points.len())
+            .map(|i| [f64::from(points.x[i]), f64::from(points.y[i]), f64::from(points.z[i])])
+            .collect();
         self.frames.push_front((stamp, [sensor.x, sensor.y, sensor.z], xyz));
         self.frames.truncate(self.predictor.frames_needed());
 
         let mut timings = OnboardTimings { localize_s, ..OnboardTimings::default() };
-        let prediction = if self.frames.len() == self.predictor.frames_needed() { Some(self.predict(&mut timings)?) } else { None };
+        let prediction =
+            if self.frames.len() == self.predictor.frames_needed() { Some(self.predict(&mut timings)?) } else { None };
         let labels = self.labels(&points, prediction.as_ref().map(|p| &p.sogm));
         Ok(OnboardFrame {
             stamp,
@@ -239,8 +241,11 @@ impl Onboard {
 
     fn predict(&mut self, timings: &mut OnboardTimings) -> Result<OnboardPrediction> {
         let t0 = Instant::now();
-        let frames: Vec<Frame<'_>> =
-            self.frames.iter().map(|(stamp, sensor_xyz, points)| Frame { stamp: *stamp, sensor_xyz: *sensor_xyz, points }).collect();
+        let frames: Vec<Frame<'_>> = self
+            .frames
+            .iter()
+            .map(|(stamp, sensor_xyz, points)| Frame { stamp: *stamp, sensor_xyz: *sensor_xyz, points })
+            .collect();
         let centred = self.predictor.predict(&frames).within("the network")?;
         timings.predict_s = t0.elapsed().as_secs_f64();
         let t1 = Instant::now();

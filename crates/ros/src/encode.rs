@@ -289,7 +289,10 @@ mod tests {
         assert_eq!((msg.width, msg.point_step, msg.header.frame_id.as_str()), (2, 22, "velodyne"));
         let d = crate::cloud::decode_cloud(&msg, 0.0).unwrap();
         assert_eq!(d.layout, crate::Layout::Velodyne);
-        assert_eq!((d.cloud.x[1], d.cloud.ring.as_ref().unwrap()[1], d.cloud.time_s.as_ref().unwrap()[1]), (-1.0, 15, 0.09));
+        assert_eq!(
+            (d.cloud.x[1], d.cloud.ring.as_ref().unwrap()[1], d.cloud.time_s.as_ref().unwrap()[1]),
+            (-1.0, 15, 0.09)
+        );
         let payload = labelled_cloud(&h("map"), [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]].into_iter(), &[2, 4]);
         let msg = decode_point_cloud2(&payload).unwrap();
         assert_eq!((msg.width, msg.field("classif").unwrap().offset), (2, 12));

@@ -199,7 +199,11 @@ impl RawPose {
     }
 }
 
-pub(crate) fn raw_pose(r: &mut Reader<'_>, position: &'static str, orientation: &'static str) -> Result<RawPose, WireError> {
+pub(crate) fn raw_pose(
+    r: &mut Reader<'_>,
+    position: &'static str,
+    orientation: &'static str,
+) -> Result<RawPose, WireError> {
     Ok(RawPose { position: r.f64s::<3>(position)?, orientation: r.f64s::<4>(orientation)? })
 }
 

@@ -11,6 +11,7 @@ pub mod lifelong;
 pub mod nav;
 pub mod net;
 pub mod report;
+pub mod ros;
 pub mod sim;
 pub mod slam;
 

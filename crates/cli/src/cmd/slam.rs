@@ -134,7 +134,7 @@ pub struct RegisterArgs {
     pub json: bool,
 }
 
-fn parse_xy_yaw(s: &str) -> Result<Iso3> {
+pub(crate) fn parse_xy_yaw(s: &str) -> Result<Iso3> {
     let v: Vec<f64> = s
         .split(',')
         .map(|t| t.trim().parse::<f64>())
