@@ -5,11 +5,17 @@
 //! them (their md5sums are checked against genmsg's in `foresee-ros`'s tests).
 //!
 //! - [`node`]: `foresee ros node` ([`node::run`], [`node::run_until_interrupted`]);
+//! - [`sim_node`]: `foresee ros sim`, the simulator as a ROS robot ([`sim_node::run_sim`]);
+//! - [`planner_node`]: `foresee ros planner`, the TEB on the risk map ([`planner_node::run_planner`]);
 //! - [`names`]: topics, frames and ROS's `from:=to` remapping.
 
 pub mod names;
 pub mod node;
 mod odom;
+pub mod planner_node;
+pub mod sim_node;
 
 pub use names::{Frames, NameError, RosArgs, Topics, split_ros_args};
-pub use node::{NodeError, NodeOptions, NodeSummary, run, run_until_interrupted, wait_for_master};
+pub use node::{NodeError, NodeOptions, NodeSummary, run, run_until_interrupted, until_interrupted, wait_for_master};
+pub use planner_node::{PlannerOptions, PlannerSummary, PlannerTopics, run_planner};
+pub use sim_node::{SimNodeOptions, SimSummary, SimTopics, run_sim};

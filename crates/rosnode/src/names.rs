@@ -106,17 +106,24 @@ impl Topics {
 
     /// Applies `from:=to` remappings (`from` with or without its leading `/`).
     pub fn remap(&mut self, remaps: &[(String, String)]) -> Result<(), NameError> {
-        for (from, to) in remaps {
-            let from_g = global(from);
-            let known = self.slots().iter().map(|s| s.as_str().to_owned()).collect::<Vec<_>>().join(", ");
-            let slot = self.slots().into_iter().find(|s| **s == from_g);
-            match slot {
-                Some(s) => *s = global(to),
-                None => return Err(NameError::Unknown { from: from.clone(), known }),
+        remap_slots(self.slots().into_iter().collect(), remaps)
+    }
+}
+
+/// Applies `from:=to` remappings to a node's topic names (`from` with or without its leading
+/// `/`); a `from` that names none of them is an error listing them.
+pub fn remap_slots(mut slots: Vec<&mut String>, remaps: &[(String, String)]) -> Result<(), NameError> {
+    for (from, to) in remaps {
+        let from_g = global(from);
+        match slots.iter_mut().find(|s| ***s == from_g) {
+            Some(s) => **s = global(to),
+            None => {
+                let known = slots.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ");
+                return Err(NameError::Unknown { from: from.clone(), known });
             }
         }
-        Ok(())
     }
+    Ok(())
 }
 
 /// The tf frames the node uses.

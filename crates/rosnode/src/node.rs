@@ -373,22 +373,31 @@ async fn publish_frame(out: &Outputs, options: &NodeOptions, job: &Job, odom_at:
     }
 }
 
-/// Runs the node on its own runtime until SIGINT (Ctrl-C) or `max_frames`.
-pub fn run_until_interrupted(options: NodeOptions) -> Result<NodeSummary, NodeError> {
+/// Runs `f(shutdown)` on a runtime of its own, `shutdown` completing on SIGINT (Ctrl-C).
+pub fn until_interrupted<T, F, Fut>(f: F) -> Result<T, NodeError>
+where
+    F: FnOnce(std::pin::Pin<Box<dyn Future<Output = ()> + Send>>) -> Fut,
+    Fut: Future<Output = Result<T, NodeError>>,
+{
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .map_err(|e| NodeError::Ros { what: "starting the runtime".into(), reason: e.to_string() })?;
     rt.block_on(async {
-        let interrupted = async {
+        let interrupted = Box::pin(async {
             if tokio::signal::ctrl_c().await.is_err() {
                 std::future::pending::<()>().await;
             }
             log::info!("interrupted: shutting down");
-        };
-        run(options, interrupted).await
+        });
+        f(interrupted).await
     })
+}
+
+/// Runs the node on its own runtime until SIGINT (Ctrl-C) or `max_frames`.
+pub fn run_until_interrupted(options: NodeOptions) -> Result<NodeSummary, NodeError> {
+    until_interrupted(|stop| run(options, stop))
 }
 
 /// Waits (up to `timeout`) until a ROS master answers at `uri`.
