@@ -24,12 +24,13 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("foresee-nav", &["core", "io", "lidar", "sim", "record", "sogm", "risk", "plan", "viz"]),
     ("foresee-ros", &["core", "io"]),
     ("foresee-export", &["core", "io", "record", "sogm"]),
-    ("foresee-pipeline", &["core", "io", "sim", "record", "slam", "annotate", "net", "sogm", "nav", "viz"]),
+    ("foresee-pipeline", &["core", "io", "sim", "record", "slam", "annotate", "net", "sogm", "risk", "nav", "viz"]),
+    ("foresee-rosnode", &["core", "ros", "pipeline", "risk", "sim", "lidar", "record", "plan"]),
     (
         "foresee",
         &[
             "core", "io", "lidar", "sim", "record", "slam", "ray", "morpho", "annotate", "net", "sogm", "risk", "plan",
-            "nav", "export", "ros", "pipeline", "viz",
+            "nav", "export", "ros", "pipeline", "rosnode", "viz",
         ],
     ),
 ];

@@ -10,10 +10,14 @@
 //! | `/people` | `foxglove.SceneUpdate` | the simulator's people as cylinders (simulated sessions) |
 //! | `/sogm/dynamic` | `foxglove.Grid` | the predicted dynamic occupancy at 1, 2, 3 and 4 s and its maximum over the horizon, 0–255 (when predictions are given) |
 //!
+//! [`write_replay_mcap`] writes a navigation run (robot, people, planned trajectory, risk map).
+//!
 //! Message times are the frames' stamps. The file is written next to its destination and
 //! renamed into place when complete.
 
 pub mod foxglove;
+mod replay;
 mod session;
 
+pub use replay::{REPLAY_TOPICS, ReplayFrame, RiskGrid, write_replay_mcap};
 pub use session::{ChannelCount, ExportError, McapOptions, McapSummary, TOPICS, write_session_mcap};

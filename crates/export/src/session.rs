@@ -181,23 +181,29 @@ fn grid_message(p: &CentredSogm) -> Value {
     foxglove::grid(p.stamp, "map", origin, g.cells, g.cell_m, &sogm_fields(p))
 }
 
-struct Channels {
-    ids: [u16; 4],
-    counts: [u64; 4],
+/// The channels of a file and the messages written on each.
+pub(crate) struct Channels {
+    ids: Vec<u16>,
+    pub(crate) counts: Vec<u64>,
     sequence: u32,
 }
 
 impl Channels {
-    fn add<W: Write + Seek>(writer: &mut mcap::Writer<W>, schemas: [Schema; 4]) -> mcap::McapResult<Channels> {
-        let mut ids = [0u16; 4];
-        for (k, s) in schemas.iter().enumerate() {
+    /// One JSON channel per `(topic, schema)`, in this order.
+    pub(crate) fn add<W: Write + Seek>(
+        writer: &mut mcap::Writer<W>,
+        channels: &[(&str, Schema)],
+    ) -> mcap::McapResult<Channels> {
+        let mut ids = Vec::with_capacity(channels.len());
+        for (topic, s) in channels {
             let schema = writer.add_schema(s.name, "jsonschema", s.json_schema.as_bytes())?;
-            ids[k] = writer.add_channel(schema, TOPICS[k], "json", &BTreeMap::new())?;
+            ids.push(writer.add_channel(schema, topic, "json", &BTreeMap::new())?);
         }
-        Ok(Channels { ids, counts: [0; 4], sequence: 0 })
+        Ok(Channels { ids, counts: vec![0; channels.len()], sequence: 0 })
     }
 
-    fn write<W: Write + Seek>(
+    /// Writes `message` on channel `k` at `time_ns`.
+    pub(crate) fn write<W: Write + Seek>(
         &mut self,
         writer: &mut mcap::Writer<W>,
         k: usize,
@@ -259,17 +265,17 @@ pub fn write_session_mcap(
     let mut failure: Option<ExportError> = None;
     let mut summary = McapSummary { path: out.to_path_buf(), frames: 0, points: 0, channels: Vec::new(), bytes: 0 };
     let written = foresee_io::atomic::write_atomic(out, |file| {
-        let mut run = || -> Result<[u64; 4], ExportError> {
+        let mut run = || -> Result<Vec<u64>, ExportError> {
             let mcap_err = |e: mcap::McapError| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() };
             let options = mcap::WriteOptions::new().compression(None).profile("").library("foresee");
             let mut writer = options.create(&mut *file).map_err(mcap_err)?;
-            let schemas = [
-                foxglove::frame_transform_schema(),
-                foxglove::point_cloud_schema(),
-                foxglove::scene_update_schema(),
-                foxglove::grid_schema(),
+            let channels = [
+                (TOPICS[0], foxglove::frame_transform_schema()),
+                (TOPICS[1], foxglove::point_cloud_schema()),
+                (TOPICS[2], foxglove::scene_update_schema()),
+                (TOPICS[3], foxglove::grid_schema()),
             ];
-            let mut ch = Channels::add(&mut writer, schemas).map_err(mcap_err)?;
+            let mut ch = Channels::add(&mut writer, &channels).map_err(mcap_err)?;
             let t0 = time_ns(frames[0].stamp)?;
             let mount = foxglove::frame_transform(frames[0].stamp, "base_link", "lidar", &opts.base_from_sensor);
             ch.write(&mut writer, 0, t0, &mount).map_err(mcap_err)?;

@@ -416,11 +416,16 @@ pub fn render_stored_trace(
     let path = dir.join("experiment.json");
     let text = std::fs::read_to_string(&path).map_err(|cause| NavError::Io { path: path.clone(), cause })?;
     let cfg: ExperimentConfig = serde_json::from_str(&text).map_err(|e| json_err(&path, e))?;
-    let tpath = trace_path(dir, method, run);
-    let text = std::fs::read_to_string(&tpath).map_err(|cause| NavError::Io { path: tpath.clone(), cause })?;
-    let trace: RunTrace = serde_json::from_str(&text).map_err(|e| json_err(&tpath, e))?;
+    let trace = load_stored_trace(dir, method, run)?;
     let world = cfg.load_world()?.instantiate_with(trace.seed, &cfg.resolved_nav().sim.flow)?;
     crate::replay::render_trace_gif(&trace, &world, out, opts)
+}
+
+/// The stored trace of run `run` of `method` in the experiment folder `dir`.
+pub fn load_stored_trace(dir: &Path, method: Method, run: usize) -> Result<RunTrace, NavError> {
+    let tpath = trace_path(dir, method, run);
+    let text = std::fs::read_to_string(&tpath).map_err(|cause| NavError::Io { path: tpath.clone(), cause })?;
+    serde_json::from_str(&text).map_err(|e| json_err(&tpath, e))
 }
 
 #[cfg(test)]

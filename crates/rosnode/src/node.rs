@@ -169,7 +169,6 @@ pub async fn run(options: NodeOptions, shutdown: impl Future<Output = ()>) -> Re
     let mut pending: Option<Job> = None;
     let mut busy: Option<tokio::task::JoinHandle<Done>> = None;
     let mut received = 0u64;
-    let mut layout_warned = false;
     tokio::pin!(shutdown);
 
     loop {
@@ -191,11 +190,7 @@ pub async fn run(options: NodeOptions, shutdown: impl Future<Output = ()>) -> Re
                 };
                 received += 1;
                 match cloud_of(body(&bytes)) {
-                    Ok((header, cloud, layout)) => {
-                        if layout == Layout::Other && !layout_warned {
-                            log::warn!("{}: no per-point time field: frames are not de-skewed", t.points);
-                            layout_warned = true;
-                        }
+                    Ok((header, cloud, _)) => {
                         let job = Job { stamp: header.stamp, seq: header.seq, cloud, received: Instant::now() };
                         if pending.replace(job).is_some() {
                             summary.dropped += 1;
@@ -269,10 +264,18 @@ fn chain(e: &dyn std::error::Error) -> String {
     s
 }
 
-/// The header, points and layout of a cloud payload.
+/// The header, points and layout of a cloud payload. Clouds without per-point times (neither
+/// a Velodyne `time` nor an Ouster `t` field) are refused: PointMap de-skews every frame.
 pub fn cloud_of(payload: &[u8]) -> Result<(Header, PointCloud, Layout), String> {
     let msg = decode_point_cloud2(payload).map_err(|e| e.to_string())?;
     let d = decode_cloud(&msg, 0.0).map_err(|e| e.to_string())?;
+    if d.layout == Layout::Other {
+        let fields: Vec<&str> = msg.fields.iter().map(|f| f.name.as_str()).collect();
+        return Err(format!(
+            "fields [{}]: foresee needs the Velodyne layout (x y z intensity ring time, time in s) or the Ouster one (x y z intensity t ring, t in ns)",
+            fields.join(", ")
+        ));
+    }
     if d.cloud.is_empty() {
         return Err("no finite point".into());
     }
@@ -410,4 +413,29 @@ pub async fn wait_for_master(uri: &str, timeout: Duration) -> bool {
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
     false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clouds_without_point_times_are_refused_naming_their_fields() {
+        let h = Header { seq: 3, stamp: Stamp(1_000_000_000), frame_id: "lidar".into() };
+        let xyz: Vec<u8> = [1.0f32, 2.0, 3.0].iter().flat_map(|v| v.to_le_bytes()).collect();
+        let plain = encode::point_cloud2(&h, &encode::LABELLED_FIELDS[..3], 12, &xyz, true);
+        let e = cloud_of(&plain).unwrap_err();
+        assert!(e.contains("[x, y, z]") && e.contains("Ouster"), "{e}");
+        let velodyne = encode::velodyne_cloud(&h, [([1.0, 2.0, 3.0, 5.0], 2, 0.05)].into_iter());
+        let (header, cloud, layout) = cloud_of(&velodyne).unwrap();
+        assert_eq!((header.seq, cloud.len(), layout), (3, 1, Layout::Velodyne));
+        assert!(cloud_of(&velodyne[..10]).is_err());
+    }
+
+    #[test]
+    fn payloads_are_framed_with_their_length() {
+        assert_eq!(framed(vec![7, 8]), [2, 0, 0, 0, 7, 8]);
+        assert_eq!(body(&framed(vec![7, 8])), [7, 8]);
+        assert!(body(&[1, 2]).is_empty());
+    }
 }

@@ -100,9 +100,13 @@ pub struct ReplayArgs {
     /// Run index.
     #[arg(long, default_value_t = 0)]
     pub run: usize,
-    /// Output GIF (default `<dir>/replays/<method>_run_<i>.gif`).
+    /// Output GIF (default `<dir>/replays/<method>_run_<i>.gif`, or `.mcap` with --mcap).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Write the run as MCAP instead (Foxglove, Rerun): /tf (the robot), /people,
+    /// /plan/trajectory and /risk/dynamic over time.
+    #[arg(long)]
+    pub mcap: bool,
 }
 
 /// Arguments of `nav encounters`.
@@ -228,9 +232,31 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
 
 fn replay(a: ReplayArgs) -> Result<()> {
     let method: Method = a.method.parse().map_err(anyhow::Error::msg)?;
-    let out = a.out.unwrap_or_else(|| a.dir.join("replays").join(format!("{method}_run_{:03}.gif", a.run)));
-    render_stored_trace(&a.dir, method, a.run, &out, &ReplayOptions::default())?;
-    println!("{}", out.display());
+    let ext = if a.mcap { "mcap" } else { "gif" };
+    let out = a.out.unwrap_or_else(|| a.dir.join("replays").join(format!("{method}_run_{:03}.{ext}", a.run)));
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent)?;
+    }
+    if a.mcap {
+        let trace = foresee_nav::experiment::load_stored_trace(&a.dir, method, a.run)?;
+        let frames = trace.frames.iter().map(|f| foresee_export::ReplayFrame {
+            t_s: f.t_s,
+            robot: f.robot.map(f64::from),
+            people: &f.actors,
+            trajectory: &f.trajectory,
+            risk: f.risk.as_ref().map(|r| foresee_export::RiskGrid {
+                origin_xy: r.origin_xy.map(f64::from),
+                cell_m: f64::from(r.cell_m),
+                cells: usize::from(r.n),
+                data: &r.data,
+            }),
+        });
+        let s = foresee_export::write_replay_mcap(frames, &out)?;
+        println!("{} ({} cycles, {} bytes)", out.display(), s.frames, s.bytes);
+    } else {
+        render_stored_trace(&a.dir, method, a.run, &out, &ReplayOptions::default())?;
+        println!("{}", out.display());
+    }
     Ok(())
 }
 
