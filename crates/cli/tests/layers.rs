@@ -24,7 +24,10 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("foresee-nav", &["core", "io", "lidar", "sim", "record", "sogm", "risk", "plan", "viz"]),
     ("foresee-ros", &["core", "io"]),
     ("foresee-export", &["core", "io", "record", "sogm"]),
-    ("foresee-pipeline", &["core", "io", "sim", "record", "slam", "annotate", "net", "sogm", "risk", "nav", "viz"]),
+    (
+        "foresee-pipeline",
+        &["core", "io", "lidar", "sim", "record", "slam", "annotate", "net", "sogm", "risk", "nav", "viz"],
+    ),
     ("foresee-rosnode", &["core", "ros", "pipeline", "risk", "sim", "lidar", "record", "plan"]),
     (
         "foresee",

@@ -20,7 +20,7 @@ pub use body::{
 pub use bvh::Bvh;
 pub use fan::{Fan, FanScratch};
 pub use geom::{Aabb, Shape, Solid};
-pub use lidar::{LidarConfig, LidarConfigError, Spin};
+pub use lidar::{Imperfections, LidarConfig, LidarConfigError, Spin};
 pub use noise::noise_key;
 pub use raycast::{
     BruteForce, Hit, HitTarget, PreparedShape, Ray, RayByRay, RayCaster, SurfaceHit, intersect_floor, intersect_shape,

@@ -88,6 +88,14 @@ pub enum LidarConfigError {
         /// Its elevation, degrees.
         value: f64,
     },
+    /// A probability outside [0, 1].
+    #[error("lidar config: field '{field}' must be a probability in [0, 1] (got {value})")]
+    Probability {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// `dynamic_chunks` is 0 or more than the number of columns.
     #[error("lidar config: field 'dynamic_chunks' must be in 1..=columns ({columns}), got {chunks}")]
     Chunks {
@@ -137,6 +145,93 @@ pub struct LidarConfig {
     /// 1.5 m/s is off by at most ~2.3 mm. Chunks are also the unit of parallel work.
     /// Default 32 (our choice).
     pub dynamic_chunks: u32,
+    /// What makes a real sensor's returns worse than a clean ray cast (range noise that grows
+    /// with range, dropouts, beam divergence, mixed pixels at edges, intensity noise). Default:
+    /// none, the paper's simulated sensor; [`Imperfections::realistic`] for a real one.
+    #[serde(skip_serializing_if = "Imperfections::is_none")]
+    pub imperfections: Imperfections,
+}
+
+/// A real lidar's imperfections, on top of [`LidarConfig::range_noise_std_m`]. Every field 0
+/// (the default) turns its effect off, and then no random number is drawn for it: the scans
+/// are those of the clean sensor, byte for byte. Each ray's draws are a pure function of
+/// (frame noise key, column, ring), so scans stay identical whatever the thread count.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Imperfections {
+    /// Range noise that grows with range: a Gaussian of σ = this × range, m per m.
+    pub range_noise_per_m: f64,
+    /// Probability that a ray gives no return, whatever it hits.
+    pub dropout: f64,
+    /// Extra probability of no return at grazing incidence: `grazing_dropout · (1 − cos θ)⁴`
+    /// (θ the angle between the beam and the surface normal).
+    pub grazing_dropout: f64,
+    /// Full-angle beam divergence, mrad: the footprint's radius `r · div / 2` on a surface
+    /// inclined by θ spreads the range by a Gaussian of σ = `r · div / 2 · tan θ` (tan θ
+    /// capped at 10).
+    pub divergence_mrad: f64,
+    /// Probability of a mixed pixel where a ray's range differs by more than `edge_m` from
+    /// the same ring's previous column (an edge): the return lies at a uniform point between
+    /// the two surfaces.
+    pub mixed_pixel: f64,
+    /// The range jump between neighbouring columns that makes an edge, m.
+    pub edge_m: f64,
+    /// Relative intensity noise: intensity × (1 + this · N(0, 1)), at least 0.
+    pub intensity_noise: f64,
+}
+
+impl Imperfections {
+    /// True when every effect is off.
+    pub fn is_none(&self) -> bool {
+        *self == Imperfections::default()
+    }
+
+    /// Magnitudes of a 16–32 beam Velodyne (VLP-16 / HDL-32E data sheets and the usual
+    /// reports on them): range error within about ±3 cm at 10–30 m, 3 mrad beam divergence,
+    /// a few percent of lost returns, more at grazing incidence, mixed pixels at half of the
+    /// edges, 10 % intensity noise. Not fitted to a sensor's data: a margin, not a model of
+    /// one unit.
+    pub fn realistic() -> Imperfections {
+        Imperfections {
+            range_noise_per_m: 0.001,
+            dropout: 0.02,
+            grazing_dropout: 0.5,
+            divergence_mrad: 3.0,
+            mixed_pixel: 0.5,
+            edge_m: 0.3,
+            intensity_noise: 0.1,
+        }
+    }
+
+    /// Checks the fields; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), LidarConfigError> {
+        for (field, value) in [
+            ("imperfections.range_noise_per_m", self.range_noise_per_m),
+            ("imperfections.divergence_mrad", self.divergence_mrad),
+            ("imperfections.edge_m", self.edge_m),
+            ("imperfections.intensity_noise", self.intensity_noise),
+        ] {
+            if !value.is_finite() {
+                return Err(LidarConfigError::NonFinite { field, value });
+            }
+            if value < 0.0 {
+                return Err(LidarConfigError::Negative { field, value });
+            }
+        }
+        for (field, value) in [
+            ("imperfections.dropout", self.dropout),
+            ("imperfections.grazing_dropout", self.grazing_dropout),
+            ("imperfections.mixed_pixel", self.mixed_pixel),
+        ] {
+            if !(0.0..=1.0).contains(&value) {
+                return Err(LidarConfigError::Probability { field, value });
+            }
+        }
+        if self.mixed_pixel > 0.0 && self.edge_m <= 0.0 {
+            return Err(LidarConfigError::NotPositive { field: "imperfections.edge_m", value: self.edge_m });
+        }
+        Ok(())
+    }
 }
 
 impl Default for LidarConfig {
@@ -160,6 +255,7 @@ impl LidarConfig {
             spin: Spin::Clockwise,
             start_azimuth_deg: 180.0,
             dynamic_chunks: 32,
+            imperfections: Imperfections::default(),
         }
     }
 
@@ -219,7 +315,7 @@ impl LidarConfig {
         if self.dynamic_chunks == 0 || self.dynamic_chunks > self.columns {
             return Err(LidarConfigError::Chunks { chunks: self.dynamic_chunks, columns: self.columns });
         }
-        Ok(())
+        self.imperfections.validate()
     }
 
     /// Number of beams (rings).

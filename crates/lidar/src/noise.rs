@@ -42,6 +42,24 @@ pub fn column_gaussians(key: u64, column: u32, out: &mut [f64]) {
     }
 }
 
+/// Independent uniforms in [0, 1) for draw `k` of ray (`column`, `ring`) of the frame with
+/// `key` (a stream separate from [`ray_gaussian_pair`]'s for any `salt`).
+#[inline]
+pub fn ray_uniform(key: u64, salt: u64, column: u32, ring: u32, k: u32) -> f64 {
+    let h = mix64(key ^ mix64(salt ^ ((u64::from(column) << 32) | u64::from(ring))) ^ mix64(u64::from(k) + 1));
+    const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
+    (h >> 11) as f64 * SCALE
+}
+
+/// A standard normal sample for draw `k` of ray (`column`, `ring`) (Box–Muller on two
+/// [`ray_uniform`]s, `k` and `k + 1`).
+#[inline]
+pub fn ray_normal(key: u64, salt: u64, column: u32, ring: u32, k: u32) -> f64 {
+    let u1 = 1.0 - ray_uniform(key, salt, column, ring, k); // (0, 1]
+    let u2 = ray_uniform(key, salt, column, ring, k + 1);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -69,5 +87,23 @@ mod tests {
         assert!((var - 1.0).abs() < 0.02, "{var}");
         assert_ne!(noise_key(42, 7), noise_key(42, 8));
         assert_ne!(noise_key(42, 7), noise_key(43, 7));
+    }
+
+    #[test]
+    fn ray_draws_are_uniform_normal_and_independent() {
+        let key = noise_key(3, 1);
+        let n = 100_000u32;
+        let u: Vec<f64> = (0..n).map(|i| ray_uniform(key, 9, i % 1024, i / 1024, 0)).collect();
+        let mean = u.iter().sum::<f64>() / f64::from(n);
+        assert!((mean - 0.5).abs() < 0.005 && u.iter().all(|v| (0.0..1.0).contains(v)), "{mean}");
+        let below = u.iter().filter(|&&v| v < 0.1).count() as f64 / f64::from(n);
+        assert!((below - 0.1).abs() < 0.005, "{below}");
+        let other: Vec<f64> = (0..n).map(|i| ray_uniform(key, 9, i % 1024, i / 1024, 2)).collect();
+        let cov = u.iter().zip(&other).map(|(a, b)| (a - 0.5) * (b - 0.5)).sum::<f64>() / f64::from(n);
+        assert!(cov.abs() < 0.002, "draws of one ray are independent: {cov}");
+        let g: Vec<f64> = (0..n).map(|i| ray_normal(key, 5, i % 1024, i / 1024, 0)).collect();
+        let m = g.iter().sum::<f64>() / f64::from(n);
+        let var = g.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / f64::from(n);
+        assert!(m.abs() < 0.02 && (var - 1.0).abs() < 0.03, "{m} {var}");
     }
 }

@@ -329,3 +329,67 @@ fn column_wise_scan_is_bit_identical_to_the_3d_bvh_scan() {
     assert!(fast.len() > 20_000);
     assert_eq!(fast, slow);
 }
+
+/// The imperfections, one at a time, against a clean scan of the same scene and key.
+#[test]
+fn imperfections_each_do_what_they_say_and_stay_deterministic() {
+    let h = LidarConfig::default().mount_height_m;
+    // a wall square to +x at 6 m, and a pillar in front of part of it (edges for mixed pixels)
+    let bvh = Bvh::new(vec![
+        wall_box([6.5, 0.0, 5.0], [0.5, 50.0, 5.0], 0.0, SimCategory::Wall),
+        wall_box([3.0, 0.0, 1.0], [0.2, 0.5, 1.0], 0.0, SimCategory::Wall),
+    ]);
+    let scene = still(h);
+    let clean = scan(&noiseless(), &bvh, &scene, 4);
+    let with = |imp: Imperfections| scan(&LidarConfig { imperfections: imp, ..noiseless() }, &bvh, &scene, 4);
+    assert_eq!(with(Imperfections::default()), clean, "no imperfection: the clean scan, byte for byte");
+
+    // dropout: that fraction of returns lost, the others untouched
+    let d = with(Imperfections { dropout: 0.1, ..Imperfections::default() });
+    let lost = 1.0 - d.len() as f64 / clean.len() as f64;
+    assert!((lost - 0.1).abs() < 0.01, "lost {lost}");
+
+    // range noise ∝ range: σ of the error over the wall ≈ 0.01 × 6 m (at normal incidence)
+    let r = with(Imperfections { range_noise_per_m: 0.01, ..Imperfections::default() });
+    assert_eq!(r.len(), clean.len());
+    let ratio: Vec<f64> = (0..r.len()).map(|i| (range(&r, i) - range(&clean, i)) / range(&clean, i)).collect();
+    let sd = (ratio.iter().map(|x| x * x).sum::<f64>() / ratio.len() as f64).sqrt();
+    assert!((sd - 0.01).abs() < 0.0005, "relative sd {sd}");
+
+    // divergence spreads oblique returns (the floor far away) more than square ones
+    let v = with(Imperfections { divergence_mrad: 3.0, ..Imperfections::default() });
+    let err = |pick: &dyn Fn(usize) -> bool| {
+        let e: Vec<f64> = (0..v.len()).filter(|&i| pick(i)).map(|i| (range(&v, i) - range(&clean, i)).abs()).collect();
+        e.iter().sum::<f64>() / e.len() as f64
+    };
+    let cat = |i: usize| clean.category.as_ref().unwrap()[i];
+    let floor_far = err(&|i| cat(i) == SimCategory::Ground && range(&clean, i) > 4.0);
+    let wall_square = err(&|i| {
+        let p = clean.point(i);
+        cat(i) == SimCategory::Wall && p.x > 5.9 && p.y.abs() < 0.5 && p.z.abs() < 0.3
+    });
+    assert!(floor_far > 20.0 * wall_square.max(1e-6), "floor {floor_far} wall {wall_square}");
+
+    // mixed pixels: returns between the pillar (≈ 2.8 m) and the wall (6 m) appear, only there
+    let m = with(Imperfections { mixed_pixel: 1.0, edge_m: 0.3, ..Imperfections::default() });
+    let between = |c: &PointCloud| {
+        (0..c.len())
+            .filter(|&i| {
+                let p = c.point(i);
+                p.x > 3.3 && p.x < 5.8 && p.y.abs() < 1.0 && p.z > -0.4
+            })
+            .count()
+    };
+    assert_eq!(between(&clean), 0);
+    assert!(between(&m) > 10, "{} mixed pixels", between(&m));
+    assert_eq!(m.len(), clean.len());
+
+    // the preset is valid and deterministic whatever the thread count; a bad field is named
+    let cfg = LidarConfig { imperfections: Imperfections::realistic(), ..LidarConfig::default() };
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| scan(&cfg, &bvh, &scene, 4))
+    };
+    assert_eq!(run(1), run(2));
+    let bad = LidarConfig { imperfections: Imperfections { dropout: 1.5, ..Imperfections::default() }, ..cfg.clone() };
+    assert!(bad.validate().unwrap_err().to_string().contains("imperfections.dropout"));
+}

@@ -60,6 +60,9 @@ pub struct GeneralizeOptions {
     pub runs: Option<usize>,
     /// Crowd density of the crowd session and the navigation runs, people per m².
     pub density_per_m2: f64,
+    /// Record every session with a real lidar's imperfections
+    /// ([`foresee_lidar::Imperfections::realistic`]); the navigation runs keep the clean sensor.
+    pub imperfect: bool,
 }
 
 impl Default for GeneralizeOptions {
@@ -71,6 +74,7 @@ impl Default for GeneralizeOptions {
             quick: false,
             runs: None,
             density_per_m2: 0.10,
+            imperfect: false,
         }
     }
 }
@@ -245,9 +249,13 @@ fn run_world(spec: &str, dir: &Path, a: &GeneralizeOptions, runs: usize, obs: &d
     let dataset = Dataset::create(&root)?;
     let sessions = plan(a.quick, world_seed(spec));
     let density = a.density_per_m2;
+    let imperfect = a.imperfect;
     let adjust = |o: &mut RecordOptions| {
         if o.kind == SessionKind::Crowd {
             o.density_per_m2 = Some(density);
+        }
+        if imperfect {
+            o.lidar.imperfections = foresee_lidar::Imperfections::realistic();
         }
     };
     let recorded = record_sessions(&dataset, &name, &world, &sessions, &adjust, "", obs)?;

@@ -112,6 +112,11 @@ pub struct GeneralizeArgs {
     /// Crowd density of the crowd session and the navigation runs, people per m².
     #[arg(long, default_value_t = 0.10, value_parser = super::crowd_density)]
     pub density: f64,
+    /// Record the sessions with a real lidar's imperfections (range noise growing with range,
+    /// dropouts, beam divergence, mixed pixels, intensity noise); default output
+    /// out/generalize-imperfect.
+    #[arg(long)]
+    pub imperfect: bool,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
@@ -161,13 +166,19 @@ pub fn run(c: ExperimentCommand) -> Result<()> {
 /// Runs `experiment generalize`.
 fn generalize(g: GeneralizeArgs) -> Result<()> {
     use foresee_pipeline::generalize::{GeneralizeOptions, run_generalize};
+    let out = if g.imperfect && g.out == std::path::Path::new("out/generalize") {
+        PathBuf::from("out/generalize-imperfect")
+    } else {
+        g.out
+    };
     let opts = GeneralizeOptions {
-        out: g.out,
+        out,
         worlds: g.worlds,
         seed: g.seed,
         quick: g.quick,
         runs: g.runs,
         density_per_m2: g.density,
+        imperfect: g.imperfect,
     };
     let report = run_generalize(&opts, &crate::progress::Bars::new(g.quiet))?;
     print!("{}", report.markdown);

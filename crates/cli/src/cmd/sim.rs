@@ -60,6 +60,11 @@ pub struct RecordArgs {
     /// configuration's `[lidar]` section, sim32 unless overridden).
     #[arg(long)]
     pub lidar: Option<String>,
+    /// A real lidar's imperfections on top of the preset: range noise growing with range,
+    /// dropouts (more at grazing incidence), beam divergence, mixed pixels at edges,
+    /// intensity noise (`[lidar.imperfections]` of a --config sets them one by one).
+    #[arg(long)]
+    pub imperfect: bool,
     /// A TOML configuration overriding the defaults (sections `[sim]`, `[lidar]`; see
     /// `foresee config show`).
     #[arg(long)]
@@ -153,6 +158,9 @@ fn record(a: RecordArgs) -> Result<()> {
         Some(name) => lidar_preset(name)?,
         None => config.lidar,
     };
+    if a.imperfect {
+        opts.lidar.imperfections = foresee_lidar::Imperfections::realistic();
+    }
     match opts.validate() {
         Err(e @ foresee_record::RecordError::TooLong { .. }) => bail!("--duration: {e}"),
         r => r?,

@@ -57,6 +57,46 @@ impl ColumnPose {
     }
 }
 
+/// A real sensor's return for a clean hit at range `t` (`prev`: the same ring's previous
+/// column's clean range, NaN for none; `cos_incidence` between the beam and the normal):
+/// `None` when it is lost, else its range and an intensity factor (see
+/// [`crate::lidar::Imperfections`]).
+pub(crate) fn imperfect_return(
+    imp: &crate::lidar::Imperfections,
+    key: u64,
+    column: u32,
+    ring: u32,
+    t: f64,
+    prev: f64,
+    cos_incidence: f64,
+) -> Option<(f64, f32)> {
+    use crate::noise::{ray_normal, ray_uniform};
+    let cos = cos_incidence.abs().min(1.0);
+    let p_drop = imp.dropout + imp.grazing_dropout * (1.0 - cos).powi(4);
+    if p_drop > 0.0 && ray_uniform(key, SALT_DROP, column, ring, 0) < p_drop {
+        return None;
+    }
+    let mut r = t;
+    if imp.mixed_pixel > 0.0
+        && prev.is_finite()
+        && (t - prev).abs() > imp.edge_m
+        && ray_uniform(key, SALT_MIXED, column, ring, 0) < imp.mixed_pixel
+    {
+        r = prev + ray_uniform(key, SALT_MIXED, column, ring, 1) * (t - prev);
+    }
+    let tan = ((1.0 - cos * cos).max(0.0).sqrt() / cos.max(1e-9)).min(10.0);
+    let sigma = imp.range_noise_per_m * t + 0.5e-3 * imp.divergence_mrad * t * tan;
+    if sigma > 0.0 {
+        r += sigma * ray_normal(key, SALT_RANGE, column, ring, 0);
+    }
+    let shine = if imp.intensity_noise > 0.0 {
+        (1.0 + imp.intensity_noise * ray_normal(key, SALT_INTENSITY, column, ring, 0)) as f32
+    } else {
+        1.0
+    };
+    Some((r, shine))
+}
+
 /// The points of one chunk (struct of arrays, like the output cloud).
 #[derive(Debug, Default)]
 pub(crate) struct Points {
@@ -107,7 +147,15 @@ pub(crate) struct Chunk {
     best: Vec<Option<(f64, SimCategory, Vector3<f64>)>>,
     limits: Vec<f64>,
     static_hits: Vec<Option<Hit>>,
+    /// The previous column's clean range per ring (NaN: no return), for mixed pixels.
+    prev_range: Vec<f64>,
 }
+
+/// Salts of the imperfections' random streams (one per effect).
+const SALT_DROP: u64 = 0x6472_6f70;
+const SALT_MIXED: u64 = 0x6d69_7865;
+const SALT_RANGE: u64 = 0x7261_6e67;
+const SALT_INTENSITY: u64 = 0x696e_7465;
 
 impl Chunk {
     /// Samples the dynamic solids at `time_s` and groups them by owner.
@@ -199,6 +247,10 @@ impl Chunk {
         self.best.resize(n, None);
         self.limits.resize(n, 0.0);
         self.static_hits.resize(n, None);
+        let imp = &cfg.imperfections;
+        let imperfect = !imp.is_none();
+        self.prev_range.clear();
+        self.prev_range.resize(n, f64::NAN);
         for c in c0..c1 {
             let pose = &sh.poses[c as usize];
             if cfg.range_noise_std_m > 0.0 {
@@ -213,17 +265,33 @@ impl Chunk {
             );
             self.nearest(sh.statics, statics, cfg.max_range_m);
             for ring in 0..n {
-                let Some((t, category, normal)) = self.best[ring] else { continue };
+                let Some((t, category, normal)) = self.best[ring] else {
+                    self.prev_range[ring] = f64::NAN;
+                    continue;
+                };
                 if t < cfg.min_range_m {
+                    self.prev_range[ring] = f64::NAN;
                     continue;
                 }
                 let ds = self.sensor_dirs[ring];
-                let noisy = if cfg.range_noise_std_m > 0.0 { t + cfg.range_noise_std_m * self.noise[ring] } else { t };
+                let cos_incidence = normal.dot(&self.fan.dirs()[ring]);
+                let mut noisy =
+                    if cfg.range_noise_std_m > 0.0 { t + cfg.range_noise_std_m * self.noise[ring] } else { t };
+                let mut shine = intensity(category, cos_incidence, t);
+                if imperfect {
+                    let prev = std::mem::replace(&mut self.prev_range[ring], t);
+                    let Some((r, i)) = imperfect_return(imp, sh.noise_key, c, ring as u32, t, prev, cos_incidence)
+                    else {
+                        continue;
+                    };
+                    noisy += r - t;
+                    shine = (shine * i).max(0.0);
+                }
                 let pts = &mut self.points;
                 pts.x.push((ds[0] * noisy) as f32);
                 pts.y.push((ds[1] * noisy) as f32);
                 pts.z.push((ds[2] * noisy) as f32);
-                pts.intensity.push(intensity(category, normal.dot(&self.fan.dirs()[ring]), t));
+                pts.intensity.push(shine);
                 pts.ring.push(ring as u16);
                 pts.time_s.push(pose.time_rel_s as f32);
                 pts.category.push(category);
