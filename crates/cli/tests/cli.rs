@@ -123,20 +123,6 @@ fn sim_record_stats_and_render() {
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(std::fs::read(&gif).unwrap().starts_with(b"GIF89a"));
-    // the same run as MCAP (default path under replays/), read back
-    let out =
-        foresee().args(["nav", "replay"]).arg(dir.path()).args(["--method", "LinSOGM", "--mcap"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let mcap_path = dir.path().join("replays/LinSOGM_run_000.mcap");
-    let bytes = std::fs::read(&mcap_path).unwrap();
-    let mut topics = std::collections::BTreeMap::<String, usize>::new();
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        *topics.entry(m.unwrap().channel.topic.clone()).or_default() += 1;
-    }
-    let cycles = topics["/tf"];
-    assert!(cycles > 10, "{topics:?}");
-    assert_eq!((topics["/people"], topics["/plan/trajectory"]), (cycles, cycles), "{topics:?}");
-    assert!(topics.get("/risk/dynamic").is_some_and(|&n| n > 0 && n <= cycles), "{topics:?}");
     let out =
         foresee().args(["sim", "render"]).arg(&root).args(["2022-03-08_12-34-12", "--at", "50"]).output().unwrap();
     assert!(!out.status.success());

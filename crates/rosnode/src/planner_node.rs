@@ -2,7 +2,7 @@
 //! paper §V) as a node. In: `/plan_costmap_3D` (`vox_msgs/VoxGrid`, the dynamic risk) and
 //! `/static_visu` (the static risk of the same frame), the goal (`/move_base_simple/goal`,
 //! `geometry_msgs/PoseStamped` in the map frame), tf `map → odom` and `odom → base_link`, and
-//! `/clock`. Out: `/cmd_vel` at the control rate.
+//! `/clock` (without it, the wall clock is ROS time). Out: `/cmd_vel` at the control rate.
 //!
 //! The global path is the straight segment to the goal (the TEB bends it around the risk);
 //! a map-based global planner is the robot's own business. Until the first risk map
@@ -166,7 +166,8 @@ pub async fn run_planner(
     let (mut map_from_odom, mut odom_from_base): (Option<Iso3>, Option<Iso3>) = (None, None);
     let mut risk: Option<RiskMap> = None;
     let mut static_grid: Option<(u32, Vec<i8>)> = None;
-    let mut now = Stamp(0);
+    // ROS time: the /clock of a simulation, else the wall clock (a robot without sim time)
+    let mut clock_time: Option<Stamp> = None;
     let mut velocity = VelocityCommand::STOP;
     let mut summary = PlannerSummary::default();
     let mut tick = tokio::time::interval(Duration::from_secs_f64(period));
@@ -177,7 +178,7 @@ pub async fn run_planner(
         tokio::select! {
             _ = &mut shutdown => break,
             Some(Ok(b)) = clock.next() => {
-                if let Ok(s) = foresee_ros::wire::Reader::new(&body(&b)).time("clock") { now = s; }
+                if let Ok(s) = foresee_ros::wire::Reader::new(&body(&b)).time("clock") { clock_time = Some(s); }
             }
             Some(Ok(b)) = tf.next() => {
                 for tr in decode_tf_message(&body(&b)).unwrap_or_default() {
@@ -209,6 +210,7 @@ pub async fn run_planner(
             },
             _ = tick.tick() => {
                 let (Some(g), Some(mo), Some(ob)) = (goal, map_from_odom, odom_from_base) else { continue };
+                let now = clock_time.unwrap_or_else(wall_clock);
                 let robot = pose2(&(mo * ob));
                 summary.cycles += 1;
                 let to_goal = (g[0] - robot.x).hypot(g[1] - robot.y);
@@ -245,6 +247,12 @@ pub async fn run_planner(
         }
     }
     Ok(summary)
+}
+
+/// The wall clock as a ROS stamp.
+fn wall_clock() -> Stamp {
+    let d = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    Stamp(i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
 }
 
 async fn publish(p: &PublisherAny, v: VelocityCommand) {

@@ -70,5 +70,8 @@ subs = [
 while not all(s.get_num_connections() > 0 for s in subs):
     time.sleep(0.05)
 write("ready", b"")
-while True:
-    time.sleep(1.0)
+try:
+    while True:
+        time.sleep(1.0)
+except KeyboardInterrupt:  # the test stops the listener with SIGINT
+    pass
