@@ -10,53 +10,18 @@ use foresee_pipeline::slam_run::{SlamRun, run_slam};
 use foresee_pipeline::{Silent, stages::record_sessions};
 use foresee_record::{PlannedSession, SessionKind};
 use foresee_rosnode::{Frames, NodeOptions, PlannerOptions, PlannerTopics, SimNodeOptions, SimTopics, Topics};
-use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-struct Stop(Child);
-
-impl Drop for Stop {
-    fn drop(&mut self) {
-        let _ = Command::new("kill").args(["-INT", &self.0.id().to_string()]).status();
-        let t0 = Instant::now();
-        while t0.elapsed() < Duration::from_secs(10) {
-            if let Ok(Some(_)) = self.0.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-struct StderrLog;
-
-impl log::Log for StderrLog {
-    fn enabled(&self, m: &log::Metadata<'_>) -> bool {
-        let t = m.target();
-        (t.starts_with("foresee") && m.level() <= log::Level::Info)
-            || (t.starts_with("roslibrust") && m.level() <= log::Level::Warn)
-    }
-    fn log(&self, r: &log::Record<'_>) {
-        if self.enabled(r.metadata()) {
-            eprintln!("[{} {}] {}", r.level(), r.target(), r.args());
-        }
-    }
-    fn flush(&self) {}
-}
+mod common;
 
 #[test]
 fn sim_node_and_planner_reach_a_goal_over_ros() {
-    let have_roscore = Command::new("which").arg("roscore").stdout(Stdio::null()).status().is_ok_and(|s| s.success());
-    if !have_roscore {
+    if !common::have_roscore() {
         eprintln!("skipped: no roscore on the PATH (Debian's ros-core)");
         return;
     }
-    if log::set_logger(&StderrLog).is_ok() {
-        log::set_max_level(log::LevelFilter::Info);
-    }
+    common::log_to_stderr(log::LevelFilter::Info);
     let checkpoint = foresee_pipeline::demo::shipped_weights().expect("the shipped weights (models/cpu)");
     let dir = tempfile::tempdir().unwrap();
 
@@ -80,16 +45,7 @@ fn sim_node_and_planner_reach_a_goal_over_ros() {
     let start = Iso3::new(nalgebra::Vector3::new(s0.x, s0.y, 0.0), nalgebra::Vector3::new(0.0, 0.0, yaw0));
     assert!(nav.lidar.base_from_sensor().translation.z - mount < 1e-9, "the mount of the recorder and the sim");
 
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let uri = format!("http://127.0.0.1:{port}");
-    let mut core = Command::new("roscore");
-    core.args(["-p", &port.to_string()])
-        .env("ROS_MASTER_URI", &uri)
-        .env("ROS_IP", "127.0.0.1")
-        .env("ROS_HOME", dir.path().join("ros_home"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null());
-    let _core = Stop(core.spawn().unwrap());
+    let (_core, uri) = common::roscore(&dir.path().join("ros_home"));
 
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
     let (planned, simulated) = rt.block_on(async {

@@ -18,64 +18,12 @@ use foresee_rosnode::node::{cloud_of, visu_grids_of, vox_grid_of};
 use foresee_rosnode::{Frames, NodeOptions, Topics};
 use roslibrust::ros1::NodeHandle;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
+mod common;
+
 const FRAMES: usize = 5;
-
-/// The node's log on stderr (shown by `cargo test -- --nocapture`).
-struct StderrLog;
-
-impl log::Log for StderrLog {
-    fn enabled(&self, m: &log::Metadata<'_>) -> bool {
-        let t = m.target();
-        (t.starts_with("foresee") && m.level() <= log::Level::Debug)
-            || (t.starts_with("roslibrust") && m.level() <= log::Level::Warn)
-    }
-    fn log(&self, r: &log::Record<'_>) {
-        if self.enabled(r.metadata()) {
-            eprintln!("[{} {}] {}", r.level(), r.target(), r.args());
-        }
-    }
-    fn flush(&self) {}
-}
-
-/// A child process stopped with SIGINT (roscore then stops rosmaster and rosout) when dropped.
-struct Stop(Child);
-
-impl Drop for Stop {
-    fn drop(&mut self) {
-        let _ = Command::new("kill").args(["-INT", &self.0.id().to_string()]).status();
-        let t0 = Instant::now();
-        while t0.elapsed() < Duration::from_secs(10) {
-            if let Ok(Some(_)) = self.0.try_wait() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn have(cmd: &str, args: &[&str]) -> bool {
-    Command::new(cmd).args(args).stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success())
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
-}
-
-fn wait_for(path: &Path, timeout: Duration) -> bool {
-    let t0 = Instant::now();
-    while t0.elapsed() < timeout {
-        if path.exists() {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    false
-}
 
 /// A recorded session's frames, its odometry, its map (`foresee slam`) and the lidar mount.
 struct Session {
@@ -132,34 +80,25 @@ fn framed(p: &[u8]) -> Vec<u8> {
 
 #[test]
 fn rospy_receives_what_the_onboard_system_computes() {
-    if !have("roscore", &["--help"]) && !have("which", &["roscore"]) {
+    if !common::have_roscore() {
         eprintln!("skipped: no roscore on the PATH (Debian's ros-core)");
         return;
     }
-    if !have("/usr/bin/python3", &["-c", "import rospy, nav_msgs.msg"]) {
+    if !common::have("/usr/bin/python3", &["-c", "import rospy, nav_msgs.msg"]) {
         eprintln!("skipped: /usr/bin/python3 has no rospy / nav_msgs");
         return;
     }
     let Some(checkpoint) = foresee_pipeline::demo::shipped_weights() else {
         panic!("the shipped weights (models/cpu) are part of the repository");
     };
-    if log::set_logger(&StderrLog).is_ok() {
-        log::set_max_level(log::LevelFilter::Debug);
-    }
+    common::log_to_stderr(log::LevelFilter::Debug);
     let dir = tempfile::tempdir().unwrap();
     let s = session(dir.path());
     let init = s.odometry.at(s.frames[0].0).unwrap();
     let onboard = OnboardOptions::new(s.map.clone(), checkpoint, init, s.base_from_sensor);
 
-    let port = free_port();
-    let uri = format!("http://127.0.0.1:{port}");
-    let ros_env = |c: &mut Command| {
-        c.env("ROS_MASTER_URI", &uri).env("ROS_IP", "127.0.0.1").env("ROS_HOME", dir.path().join("ros_home"));
-    };
-    let mut core = Command::new("roscore");
-    core.args(["-p", &port.to_string()]).stdout(Stdio::null()).stderr(Stdio::null());
-    ros_env(&mut core);
-    let _core = Stop(core.spawn().unwrap());
+    let home = dir.path().join("ros_home");
+    let (_core, uri) = common::roscore(&home);
 
     let listened = dir.path().join("listened");
     std::fs::create_dir_all(&listened).unwrap();
@@ -194,9 +133,12 @@ fn rospy_receives_what_the_onboard_system_computes() {
         // the rospy listener, once the node advertises
         let mut listener = Command::new("/usr/bin/python3");
         listener.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/listen.py")).arg(&listened);
-        ros_env(&mut listener);
-        let listener = Stop(listener.spawn().unwrap());
-        assert!(wait_for(&listened.join("ready"), Duration::from_secs(60)), "the rospy listener did not connect");
+        common::ros_env(&mut listener, &uri, &home);
+        let listener = common::Stop(listener.spawn().unwrap());
+        assert!(
+            common::wait_for(&listened.join("ready"), Duration::from_secs(60)),
+            "the rospy listener did not connect"
+        );
         // rospy counts a connection before its handshake ends; what the node sends before that
         // is lost (as for any late subscriber)
         tokio::time::sleep(Duration::from_millis(1500)).await;
@@ -207,7 +149,7 @@ fn rospy_receives_what_the_onboard_system_computes() {
             tokio::time::sleep(Duration::from_millis(100)).await;
             points.publish(framed(&cloud_msg)).await.unwrap();
             let got = listened.join(format!("sub_{k}.bin"));
-            if !wait_for(&got, Duration::from_secs(120)) {
+            if !common::wait_for(&got, Duration::from_secs(120)) {
                 let errors = std::fs::read_to_string(listened.join("errors.txt")).unwrap_or_default();
                 let files: Vec<_> = std::fs::read_dir(&listened).unwrap().map(|e| e.unwrap().file_name()).collect();
                 panic!("no /sub_points for frame {k}; the listener has {files:?}, its errors: {errors}");
@@ -215,7 +157,7 @@ fn rospy_receives_what_the_onboard_system_computes() {
         }
         let summary = tokio::time::timeout(Duration::from_secs(60), node).await.unwrap().unwrap().unwrap();
         // the last grids may still be on their way
-        assert!(wait_for(&listened.join(format!("static_{}.json", FRAMES - 1)), Duration::from_secs(30)));
+        assert!(common::wait_for(&listened.join(format!("static_{}.json", FRAMES - 1)), Duration::from_secs(30)));
         drop(listener);
         summary
     });

@@ -78,6 +78,20 @@ impl Drop for NewFolder {
     }
 }
 
+/// `N` comma-separated finite numbers given to `flag` (e.g. `--init x,y,yaw`); `names` is
+/// how the error spells them.
+pub(crate) fn finite_numbers<const N: usize>(flag: &str, s: &str, names: &str) -> anyhow::Result<[f64; N]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("{flag} '{s}': expected {names}"))?;
+    match <[f64; N]>::try_from(v) {
+        Ok(a) if a.iter().all(|x| x.is_finite()) => Ok(a),
+        _ => anyhow::bail!("{flag} '{s}': expected {N} finite numbers {names}"),
+    }
+}
+
 /// A clap value parser for counts that must be at least 1 (`--every`, `--size`, …).
 pub(crate) fn at_least_one<T: std::str::FromStr + PartialOrd + From<u8>>(s: &str) -> Result<T, String>
 where

@@ -195,20 +195,7 @@ fn planner(a: PlannerArgs) -> Result<()> {
     let (master_uri, name, remaps) = a.ros.resolve(&a.name)?;
     let mut topics = foresee_rosnode::PlannerTopics::default();
     topics.remap(&remaps)?;
-    let goal = match &a.goal {
-        Some(g) => {
-            let v: Vec<f64> = g
-                .split(',')
-                .map(|t| t.trim().parse::<f64>())
-                .collect::<Result<_, _>>()
-                .with_context(|| format!("--goal '{g}': expected x,y"))?;
-            if v.len() != 2 || v.iter().any(|x| !x.is_finite()) {
-                bail!("--goal '{g}': expected two finite numbers x,y");
-            }
-            Some([v[0], v[1]])
-        }
-        None => None,
-    };
+    let goal = a.goal.as_deref().map(|g| super::finite_numbers::<2>("--goal", g, "x,y")).transpose()?;
     if !(a.goal_tolerance.is_finite() && a.goal_tolerance > 0.0) {
         bail!("--goal-tolerance must be positive");
     }

@@ -135,15 +135,8 @@ pub struct RegisterArgs {
 }
 
 pub(crate) fn parse_xy_yaw(s: &str) -> Result<Iso3> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|t| t.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("--init '{s}': expected x,y,yaw"))?;
-    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
-        bail!("--init '{s}': expected three finite numbers x,y,yaw");
-    }
-    Ok(Iso3::new(Vector3::new(v[0], v[1], 0.0), Vector3::new(0.0, 0.0, v[2])))
+    let [x, y, yaw] = super::finite_numbers::<3>("--init", s, "x,y,yaw")?;
+    Ok(Iso3::new(Vector3::new(x, y, 0.0), Vector3::new(0.0, 0.0, yaw)))
 }
 
 /// Runs `slam`.
