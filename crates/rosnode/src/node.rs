@@ -172,7 +172,9 @@ pub async fn run(options: NodeOptions, shutdown: impl Future<Output = ()>) -> Re
     tokio::pin!(shutdown);
 
     loop {
-        if let (Some(job), None) = (pending.take(), busy.as_ref()) {
+        if busy.is_none()
+            && let Some(job) = pending.take()
+        {
             let Some(mut ob) = onboard.take() else { break };
             let odom_at = odom.at(job.stamp);
             busy = Some(tokio::task::spawn_blocking(move || {
@@ -203,10 +205,11 @@ pub async fn run(options: NodeOptions, shutdown: impl Future<Output = ()>) -> Re
                     }
                 }
             }
-            m = odom_sub.next() => {
-                let Some(Ok(bytes)) = m else { continue };
-                odom_samples(body(&bytes), &options, &mut odom);
-            }
+            m = odom_sub.next() => match m {
+                Some(Ok(bytes)) => odom_samples(body(&bytes), &options, &mut odom),
+                Some(Err(e)) => log::warn!("{odom_name}: {e}"),
+                None => break,
+            },
             r = async { busy.as_mut().expect("guarded by the branch condition").await }, if busy.is_some() => {
                 busy = None;
                 let (ob, job, odom_at, result) = r.map_err(|e| NodeError::Ros { what: "the processing thread".into(), reason: e.to_string() })?;

@@ -24,6 +24,8 @@ use std::time::{Duration, Instant};
 mod common;
 
 const FRAMES: usize = 5;
+/// Frames then sent back to back, faster than the node processes them.
+const BURST: usize = 4;
 
 /// A recorded session's frames, its odometry, its map (`foresee slam`) and the lidar mount.
 struct Session {
@@ -49,7 +51,7 @@ fn session(dir: &Path) -> Session {
         .frames()
         .unwrap()
         .into_iter()
-        .take(FRAMES)
+        .take(FRAMES + BURST)
         .map(|f| (f.stamp, foresee_io::ply::read_cloud(&f.path).unwrap()))
         .collect();
     let odometry = foresee_io::poses::read_poses(&sess.loc_pose_path(), None).unwrap();
@@ -113,9 +115,12 @@ fn rospy_receives_what_the_onboard_system_computes() {
             odom_topic: false,
             onboard: onboard.clone(),
             deadline_s: 10.0,
-            max_frames: Some(FRAMES),
+            max_frames: None,
         };
-        let node = tokio::spawn(foresee_rosnode::run(options, std::future::pending()));
+        let (stop_node, node_stopped) = tokio::sync::oneshot::channel::<()>();
+        let node = tokio::spawn(foresee_rosnode::run(options, async {
+            let _ = node_stopped.await;
+        }));
 
         // the driver and tf, as a robot would publish them
         let nh = NodeHandle::new(&uri, "/test_driver").await.unwrap();
@@ -155,14 +160,34 @@ fn rospy_receives_what_the_onboard_system_computes() {
                 panic!("no /sub_points for frame {k}; the listener has {files:?}, its errors: {errors}");
             }
         }
-        let summary = tokio::time::timeout(Duration::from_secs(60), node).await.unwrap().unwrap().unwrap();
         // the last grids may still be on their way
         assert!(common::wait_for(&listened.join(format!("static_{}.json", FRAMES - 1)), Duration::from_secs(30)));
+        // a burst: a frame that arrives while one is processed waits, a newer one replaces it,
+        // and the newest is always processed
+        for k in FRAMES..FRAMES + BURST {
+            let (tf_msg, cloud_msg) = messages(&s, k);
+            tf.publish(framed(&tf_msg)).await.unwrap();
+            points.publish(framed(&cloud_msg)).await.unwrap();
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+        let last = FRAMES + BURST - 1;
+        assert!(
+            common::wait_for(&listened.join(format!("sub_{last}.bin")), Duration::from_secs(120)),
+            "the newest frame"
+        );
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        let _ = stop_node.send(());
+        let summary = tokio::time::timeout(Duration::from_secs(60), node).await.unwrap().unwrap().unwrap();
         drop(listener);
         summary
     });
-    assert_eq!((summary.frames, summary.dropped, summary.failed), (FRAMES, 0, 0), "{summary:?}");
-    assert_eq!(summary.predictions, FRAMES - 2);
+    assert_eq!(summary.failed, 0, "{summary:?}");
+    assert_eq!(
+        summary.frames + summary.dropped,
+        FRAMES + BURST,
+        "every frame processed or counted dropped: {summary:?}"
+    );
+    assert!(summary.dropped >= 1 && summary.frames >= FRAMES + 2, "{summary:?}");
 
     // the same messages, in-process
     let mut ob = Onboard::new(onboard).unwrap();
