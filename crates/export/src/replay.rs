@@ -67,10 +67,11 @@ pub fn write_replay_mcap<'a>(
         _ => 0.1,
     };
     let mcap_err = |e: mcap::McapError| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() };
-    let mut counts = Vec::new();
+    let mut channels = Vec::new();
     let mut points = 0u64;
+    let mut failure: Option<ExportError> = None;
     let written = foresee_io::atomic::write_atomic(out, |file| {
-        let mut run = || -> Result<Vec<u64>, ExportError> {
+        let mut run = || -> Result<Vec<ChannelCount>, ExportError> {
             let options = mcap::WriteOptions::new().compression(None).profile("").library("foresee");
             let mut writer = options.create(&mut *file).map_err(mcap_err)?;
             let channels = [
@@ -110,25 +111,23 @@ pub fn write_replay_mcap<'a>(
                 }
             }
             writer.finish().map_err(mcap_err)?;
-            Ok(ch.counts.clone())
+            Ok(ch.written())
         };
         match run() {
             Ok(c) => {
-                counts = c;
+                channels = c;
                 Ok(())
             }
-            Err(e) => Err(std::io::Error::other(e.to_string())),
+            Err(e) => {
+                failure = Some(e);
+                Err(std::io::Error::other("export failed"))
+            }
         }
     });
+    if let Some(e) = failure {
+        return Err(e);
+    }
     written.map_err(|e| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() })?;
-    let schemas = ["foxglove.FrameTransform", "foxglove.SceneUpdate", "foxglove.PointCloud", "foxglove.Grid"];
-    let channels = REPLAY_TOPICS
-        .iter()
-        .zip(schemas)
-        .zip(&counts)
-        .filter(|(_, n)| **n > 0)
-        .map(|((topic, schema), &messages)| ChannelCount { topic: (*topic).into(), schema: schema.into(), messages })
-        .collect();
     let bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
     Ok(McapSummary { path: out.to_path_buf(), frames: frames.len(), points, channels, bytes })
 }

@@ -184,7 +184,9 @@ fn grid_message(p: &CentredSogm) -> Value {
 /// The channels of a file and the messages written on each.
 pub(crate) struct Channels {
     ids: Vec<u16>,
-    pub(crate) counts: Vec<u64>,
+    /// Topic and schema name of each channel.
+    names: Vec<(String, &'static str)>,
+    counts: Vec<u64>,
     sequence: u32,
 }
 
@@ -199,7 +201,22 @@ impl Channels {
             let schema = writer.add_schema(s.name, "jsonschema", s.json_schema.as_bytes())?;
             ids.push(writer.add_channel(schema, topic, "json", &BTreeMap::new())?);
         }
-        Ok(Channels { ids, counts: vec![0; channels.len()], sequence: 0 })
+        let names = channels.iter().map(|(topic, s)| ((*topic).to_string(), s.name)).collect();
+        Ok(Channels { ids, names, counts: vec![0; channels.len()], sequence: 0 })
+    }
+
+    /// The messages written per channel, in channel order, channels without any left out.
+    pub(crate) fn written(&self) -> Vec<ChannelCount> {
+        self.names
+            .iter()
+            .zip(&self.counts)
+            .filter(|(_, n)| **n > 0)
+            .map(|((topic, schema), &messages)| ChannelCount {
+                topic: topic.clone(),
+                schema: (*schema).into(),
+                messages,
+            })
+            .collect()
     }
 
     /// Writes `message` on channel `k` at `time_ns`.
@@ -265,7 +282,7 @@ pub fn write_session_mcap(
     let mut failure: Option<ExportError> = None;
     let mut summary = McapSummary { path: out.to_path_buf(), frames: 0, points: 0, channels: Vec::new(), bytes: 0 };
     let written = foresee_io::atomic::write_atomic(out, |file| {
-        let mut run = || -> Result<Vec<u64>, ExportError> {
+        let mut run = || -> Result<Vec<ChannelCount>, ExportError> {
             let mcap_err = |e: mcap::McapError| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() };
             let options = mcap::WriteOptions::new().compression(None).profile("").library("foresee");
             let mut writer = options.create(&mut *file).map_err(mcap_err)?;
@@ -325,21 +342,11 @@ pub fn write_session_mcap(
                 ch.write(&mut writer, 3, time_ns(p.stamp)?, &grid_message(p)).map_err(mcap_err)?;
             }
             writer.finish().map_err(mcap_err)?;
-            Ok(ch.counts)
+            Ok(ch.written())
         };
         match run() {
-            Ok(counts) => {
-                summary.channels = schema_names()
-                    .iter()
-                    .zip(TOPICS)
-                    .zip(counts)
-                    .filter(|(_, n)| *n > 0)
-                    .map(|((schema, topic), messages)| ChannelCount {
-                        topic: topic.into(),
-                        schema: (*schema).into(),
-                        messages,
-                    })
-                    .collect();
+            Ok(channels) => {
+                summary.channels = channels;
                 Ok(())
             }
             Err(e) => {
@@ -354,8 +361,4 @@ pub fn write_session_mcap(
     written.map_err(|e| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() })?;
     summary.bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
     Ok(summary)
-}
-
-fn schema_names() -> [&'static str; 4] {
-    ["foxglove.FrameTransform", "foxglove.PointCloud", "foxglove.SceneUpdate", "foxglove.Grid"]
 }

@@ -14,6 +14,7 @@ pub mod node;
 mod odom;
 pub mod planner_node;
 pub mod sim_node;
+mod topic;
 
 pub use names::{Frames, NameError, RosArgs, Topics, split_ros_args};
 pub use node::{NodeError, NodeOptions, NodeSummary, run, run_until_interrupted, until_interrupted, wait_for_master};

@@ -18,10 +18,10 @@
 
 use crate::names::{Frames, Topics};
 use crate::odom::OdomBuffer;
+use crate::topic::{advertise, body, publish, ros_error};
 use foresee_core::{Iso3, Label, PointCloud, Stamp};
 use foresee_pipeline::PipelineError;
 use foresee_pipeline::onboard::{Onboard, OnboardFrame, OnboardOptions, risk_byte};
-use foresee_ros::defs::full_text;
 use foresee_ros::encode::{self, OccupancyGrid, VoxGrid};
 use foresee_ros::msg::{Header, decode_odometry, decode_point_cloud2, decode_tf_message, frame_name};
 use foresee_ros::{Layout, cloud::decode_cloud};
@@ -66,11 +66,6 @@ pub enum NodeError {
     Start(#[source] PipelineError),
 }
 
-fn ros_err(what: impl Into<String>) -> impl FnOnce(roslibrust::ros1::NodeError) -> NodeError {
-    let what = what.into();
-    move |e| NodeError::Ros { what, reason: e.to_string() }
-}
-
 /// What a run did.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct NodeSummary {
@@ -95,31 +90,6 @@ struct Outputs {
     static_visu: PublisherAny,
 }
 
-async fn advertise(nh: &NodeHandle, topic: &str, ty: &str) -> Result<PublisherAny, NodeError> {
-    let def =
-        full_text(ty).map_err(|e| NodeError::Ros { what: format!("advertising {topic}"), reason: e.to_string() })?;
-    nh.advertise_any(topic, ty, &def, 4, false).await.map_err(ros_err(format!("advertising {topic} ({ty})")))
-}
-
-/// A payload with the 4-byte length TCPROS frames it with (what `PublisherAny` sends).
-fn framed(payload: Vec<u8>) -> Vec<u8> {
-    let mut out = Vec::with_capacity(payload.len() + 4);
-    out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
-    out.extend_from_slice(&payload);
-    out
-}
-
-/// The payload of a received message (without its 4-byte length).
-fn body(bytes: &[u8]) -> &[u8] {
-    bytes.get(4..).unwrap_or(&[])
-}
-
-async fn publish(p: &PublisherAny, payload: Vec<u8>) {
-    if let Err(e) = p.publish(framed(payload)).await {
-        log::warn!("publishing: {e}");
-    }
-}
-
 struct Job {
     stamp: Stamp,
     seq: u32,
@@ -138,21 +108,21 @@ pub async fn run(options: NodeOptions, shutdown: impl Future<Output = ()>) -> Re
         .map_err(NodeError::Start)?;
     let nh = NodeHandle::new(&options.master_uri, &options.name)
         .await
-        .map_err(ros_err(format!("connecting to the master at {}", options.master_uri)))?;
+        .map_err(|e| ros_error(format!("connecting to the master at {}", options.master_uri), e))?;
     let t = &options.topics;
     let out = Outputs {
-        tf: advertise(&nh, &t.tf, "tf2_msgs/TFMessage").await?,
-        sub_points: advertise(&nh, &t.sub_points, "sensor_msgs/PointCloud2").await?,
-        classified: advertise(&nh, &t.classified, "sensor_msgs/PointCloud2").await?,
-        costmap: advertise(&nh, &t.costmap, "vox_msgs/VoxGrid").await?,
-        dynamic_visu: advertise(&nh, &t.dynamic_visu, "nav_msgs/OccupancyGrid").await?,
-        static_visu: advertise(&nh, &t.static_visu, "nav_msgs/OccupancyGrid").await?,
+        tf: advertise(&nh, &t.tf, "tf2_msgs/TFMessage", 4).await?,
+        sub_points: advertise(&nh, &t.sub_points, "sensor_msgs/PointCloud2", 4).await?,
+        classified: advertise(&nh, &t.classified, "sensor_msgs/PointCloud2", 4).await?,
+        costmap: advertise(&nh, &t.costmap, "vox_msgs/VoxGrid", 4).await?,
+        dynamic_visu: advertise(&nh, &t.dynamic_visu, "nav_msgs/OccupancyGrid", 4).await?,
+        static_visu: advertise(&nh, &t.static_visu, "nav_msgs/OccupancyGrid", 4).await?,
     };
     let mut points: SubscriberAny =
-        nh.subscribe_any(&t.points, 2).await.map_err(ros_err(format!("subscribing to {}", t.points)))?;
+        nh.subscribe_any(&t.points, 2).await.map_err(|e| ros_error(format!("subscribing to {}", t.points), e))?;
     let odom_name = if options.odom_topic { &t.odom } else { &t.tf };
     let mut odom_sub: SubscriberAny =
-        nh.subscribe_any(odom_name, 200).await.map_err(ros_err(format!("subscribing to {odom_name}")))?;
+        nh.subscribe_any(odom_name, 200).await.map_err(|e| ros_error(format!("subscribing to {odom_name}"), e))?;
     log::info!(
         "{}: {} → {}, {}, {}; map {}",
         options.name,
@@ -421,6 +391,7 @@ pub async fn wait_for_master(uri: &str, timeout: Duration) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::topic::framed;
 
     #[test]
     fn clouds_without_point_times_are_refused_naming_their_fields() {

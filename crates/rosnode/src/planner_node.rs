@@ -11,10 +11,10 @@
 
 use crate::names::{Frames, global};
 use crate::node::NodeError;
+use crate::topic::{advertise, body, publish, ros_error as ros};
 use foresee_core::{Iso3, Stamp};
 use foresee_plan::{LocalPlanner, PlanInput, PlannerConfig, Pose2, VelocityCommand};
 use foresee_risk::RiskMap;
-use foresee_ros::defs::full_text;
 use foresee_ros::encode::{self, VoxGrid};
 use foresee_ros::msg::{decode_tf_message, frame_name};
 use roslibrust::ros1::{NodeHandle, PublisherAny};
@@ -91,10 +91,6 @@ pub struct PlannerSummary {
     pub reached_at_s: Option<f64>,
 }
 
-fn ros(what: &str, e: impl std::fmt::Display) -> NodeError {
-    NodeError::Ros { what: what.into(), reason: e.to_string() }
-}
-
 /// The risk map of a VoxGrid (dynamic layers, bytes / 255) and the static grid of the same
 /// frame (percent / 100) when it matches.
 pub fn risk_of(v: &VoxGrid, static_percent: Option<&[i8]>) -> Result<RiskMap, String> {
@@ -143,22 +139,18 @@ pub async fn run_planner(
     let period = options.planner.cycle.control_period_s;
     let nh = NodeHandle::new(&options.master_uri, &global(&options.name))
         .await
-        .map_err(|e| ros(&format!("connecting to the master at {}", options.master_uri), e))?;
+        .map_err(|e| ros(format!("connecting to the master at {}", options.master_uri), e))?;
     let t = &options.topics;
     let sub = |topic: String, q: usize| {
         let nh = nh.clone();
-        async move { nh.subscribe_any(&topic, q).await.map_err(|e| ros(&format!("subscribing to {topic}"), e)) }
+        async move { nh.subscribe_any(&topic, q).await.map_err(|e| ros(format!("subscribing to {topic}"), e)) }
     };
     let mut costmap = sub(t.costmap.clone(), 2).await?;
     let mut statics = sub(t.static_visu.clone(), 2).await?;
     let mut goal_sub = sub(t.goal.clone(), 2).await?;
     let mut tf = sub(t.tf.clone(), 200).await?;
     let mut clock = sub(t.clock.clone(), 10).await?;
-    let def = full_text("geometry_msgs/Twist").map_err(|e| ros(&t.cmd_vel, e))?;
-    let cmd = nh
-        .advertise_any(&t.cmd_vel, "geometry_msgs/Twist", &def, 4, false)
-        .await
-        .map_err(|e| ros(&format!("advertising {}", t.cmd_vel), e))?;
+    let cmd = advertise(&nh, &t.cmd_vel, "geometry_msgs/Twist", 4).await?;
     log::info!("{}: {} + {} → {}", options.name, t.costmap, t.goal, t.cmd_vel);
 
     let f = &options.frames;
@@ -173,21 +165,20 @@ pub async fn run_planner(
     let mut tick = tokio::time::interval(Duration::from_secs_f64(period));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     tokio::pin!(shutdown);
-    let body = |b: &[u8]| b.get(4..).unwrap_or(&[]).to_vec();
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
             Some(Ok(b)) = clock.next() => {
-                if let Ok(s) = foresee_ros::wire::Reader::new(&body(&b)).time("clock") { clock_time = Some(s); }
+                if let Ok(s) = foresee_ros::wire::Reader::new(body(&b)).time("clock") { clock_time = Some(s); }
             }
             Some(Ok(b)) = tf.next() => {
-                for tr in decode_tf_message(&body(&b)).unwrap_or_default() {
+                for tr in decode_tf_message(body(&b)).unwrap_or_default() {
                     let (p, c) = (frame_name(&tr.header.frame_id), frame_name(&tr.child_frame_id));
                     if p == f.map && c == f.odom { map_from_odom = tr.transform.to_iso(); }
                     if p == f.odom && c == f.base { odom_from_base = tr.transform.to_iso(); }
                 }
             }
-            Some(Ok(b)) = goal_sub.next() => match encode::decode_pose_stamped(&body(&b)) {
+            Some(Ok(b)) = goal_sub.next() => match encode::decode_pose_stamped(body(&b)) {
                 Ok((_, p)) => {
                     goal = Some([p.position[0], p.position[1]]);
                     summary.reached_at_s = None;
@@ -195,10 +186,10 @@ pub async fn run_planner(
                 }
                 Err(e) => log::warn!("{}: {e}", t.goal),
             },
-            Some(Ok(b)) = statics.next() => if let Ok(g) = encode::decode_occupancy_grid(&body(&b)) {
+            Some(Ok(b)) = statics.next() => if let Ok(g) = encode::decode_occupancy_grid(body(&b)) {
                 static_grid = Some((g.header.seq, g.data));
             },
-            Some(Ok(b)) = costmap.next() => match encode::decode_vox_grid(&body(&b)) {
+            Some(Ok(b)) = costmap.next() => match encode::decode_vox_grid(body(&b)) {
                 Ok(v) => {
                     let s = static_grid.as_ref().filter(|(seq, _)| *seq == v.header.seq).map(|(_, d)| d.as_slice());
                     match risk_of(&v, s) {
@@ -220,7 +211,7 @@ pub async fn run_planner(
                         log::info!("goal reached at {:.1} s", now.as_secs_f64());
                     }
                     velocity = VelocityCommand::STOP;
-                    publish(&cmd, velocity).await;
+                    send(&cmd, velocity).await;
                     if options.exit_at_goal { break; }
                     continue;
                 }
@@ -242,7 +233,7 @@ pub async fn run_planner(
                         planner.safe_stop(velocity)
                     }
                 };
-                publish(&cmd, velocity).await;
+                send(&cmd, velocity).await;
             }
         }
     }
@@ -255,11 +246,6 @@ fn wall_clock() -> Stamp {
     Stamp(i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
 }
 
-async fn publish(p: &PublisherAny, v: VelocityCommand) {
-    let payload = encode::twist([v.v_mps, 0.0, 0.0, 0.0, 0.0, v.omega_radps]);
-    let mut framed = (payload.len() as u32).to_le_bytes().to_vec();
-    framed.extend_from_slice(&payload);
-    if let Err(e) = p.publish(framed).await {
-        log::warn!("publishing: {e}");
-    }
+async fn send(p: &PublisherAny, v: VelocityCommand) {
+    publish(p, encode::twist([v.v_mps, 0.0, 0.0, 0.0, 0.0, v.omega_radps])).await;
 }

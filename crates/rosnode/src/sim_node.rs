@@ -11,14 +11,14 @@
 
 use crate::names::{Frames, global};
 use crate::node::NodeError;
+use crate::topic::{advertise, body, publish, ros_error as ros};
 use foresee_core::{Iso3, PointCloud, Stamp};
 use foresee_lidar::{Bvh, FrameRequest, LidarConfig, ScanScratch, noise_key, scan_frame};
 use foresee_record::scene::{HistoryScene, Snapshot};
-use foresee_ros::defs::full_text;
 use foresee_ros::encode;
 use foresee_ros::msg::Header;
 use foresee_sim::{SimConfig, Simulation, WorldInstance};
-use roslibrust::ros1::{NodeHandle, PublisherAny};
+use roslibrust::ros1::NodeHandle;
 use std::future::Future;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -102,23 +102,6 @@ pub struct SimSummary {
     pub commands: usize,
 }
 
-fn ros(what: &str, e: impl std::fmt::Display) -> NodeError {
-    NodeError::Ros { what: what.into(), reason: e.to_string() }
-}
-
-async fn advertise(nh: &NodeHandle, topic: &str, ty: &str) -> Result<PublisherAny, NodeError> {
-    let def = full_text(ty).map_err(|e| ros(topic, e))?;
-    nh.advertise_any(topic, ty, &def, 100, false).await.map_err(|e| ros(&format!("advertising {topic}"), e))
-}
-
-async fn publish(p: &PublisherAny, payload: Vec<u8>) {
-    let mut framed = (payload.len() as u32).to_le_bytes().to_vec();
-    framed.extend_from_slice(&payload);
-    if let Err(e) = p.publish(framed).await {
-        log::warn!("publishing: {e}");
-    }
-}
-
 /// The simulator's time as a ROS stamp.
 pub fn sim_stamp(t_s: f64) -> Stamp {
     Stamp::from_secs_f64(t_s)
@@ -140,14 +123,14 @@ pub async fn run_sim(options: SimNodeOptions, shutdown: impl Future<Output = ()>
         .map_err(|e| ros("starting the simulator", e))?;
     let nh = NodeHandle::new(&options.master_uri, &global(&options.name))
         .await
-        .map_err(|e| ros(&format!("connecting to the master at {}", options.master_uri), e))?;
+        .map_err(|e| ros(format!("connecting to the master at {}", options.master_uri), e))?;
     let t = &options.topics;
-    let points = advertise(&nh, &t.points, "sensor_msgs/PointCloud2").await?;
-    let odom = advertise(&nh, &t.odom, "nav_msgs/Odometry").await?;
-    let tf = advertise(&nh, &t.tf, "tf2_msgs/TFMessage").await?;
-    let clock = advertise(&nh, &t.clock, "rosgraph_msgs/Clock").await?;
+    let points = advertise(&nh, &t.points, "sensor_msgs/PointCloud2", 100).await?;
+    let odom = advertise(&nh, &t.odom, "nav_msgs/Odometry", 100).await?;
+    let tf = advertise(&nh, &t.tf, "tf2_msgs/TFMessage", 100).await?;
+    let clock = advertise(&nh, &t.clock, "rosgraph_msgs/Clock", 100).await?;
     let mut cmd =
-        nh.subscribe_any(&t.cmd_vel, 10).await.map_err(|e| ros(&format!("subscribing to {}", t.cmd_vel), e))?;
+        nh.subscribe_any(&t.cmd_vel, 10).await.map_err(|e| ros(format!("subscribing to {}", t.cmd_vel), e))?;
     log::info!("{}: world {}, {} → {}, {}, {}", options.name, options.world.name, t.cmd_vel, t.points, t.odom, t.clock);
 
     let bvh = Bvh::new(options.world.solids.clone());
@@ -173,7 +156,7 @@ pub async fn run_sim(options: SimNodeOptions, shutdown: impl Future<Output = ()>
                 tokio::select! {
                     _ = &mut shutdown => break 'run,
                     m = cmd.next() => match m {
-                        Some(Ok(bytes)) => match encode::decode_twist(bytes.get(4..).unwrap_or(&[])) {
+                        Some(Ok(bytes)) => match encode::decode_twist(body(&bytes)) {
                             Ok(v) => {
                                 command = Some(((v[0], v[5]), sim.time_s()));
                                 summary.commands += 1;
@@ -214,7 +197,7 @@ pub async fn run_sim(options: SimNodeOptions, shutdown: impl Future<Output = ()>
             &mut cloud,
             &mut scratch,
         )
-        .map_err(|e| ros(&format!("scanning frame {k}"), e))?;
+        .map_err(|e| ros(format!("scanning frame {k}"), e))?;
         let header = Header { seq: k as u32, stamp: sim_stamp(t0), frame_id: options.sensor_frame.clone() };
         let c = &cloud;
         let pts = (0..c.len()).map(|i| {
