@@ -119,6 +119,16 @@ pub struct AnnotateConfig {
     /// A raw point farther than this from every buffer point is uncertain, m. Ours (the
     /// reference has no limit; every raw point has a buffer point within ~0.16 m). Default 0.3.
     pub max_backproject_dist_m: f32,
+    /// Back-projection at the foot of walls, furniture and people: a raw point that would take
+    /// a ground label but lies more than this above the flattened ground (z = 0) … m. Ours
+    /// (0 = off, the reference). Default 0.01: the floor's raw points lie within ±4 mm of the
+    /// plane (5th–95th percentiles, a generated office floor), and the 3 cm voxel shortcut
+    /// otherwise gives every point of the bottom 3 cm of a wall the floor's label (measured:
+    /// 70 % of the ground false positives there).
+    pub ground_band_m: f32,
+    /// … takes the label of the nearest non-ground buffer point instead, when one lies within
+    /// this distance, m. Default 0.1 (the new points' 6 cm voxels, diagonal).
+    pub ground_foot_radius_m: f32,
     /// SOGM points: grid size in x and y, m. Default 0.03 (paper §III-C; ref §5.1 `dl_2D`).
     pub sogm_dl_m: f32,
     /// SOGM points: grid size on the time axis, s. Default 0.03 (ref §5.1: "0.03 s").
@@ -166,6 +176,8 @@ impl Default for AnnotateConfig {
             movable_dilate_m: vec![0.9, 0.4, 0.2],
             movable_erode_factor: 0.99,
             max_backproject_dist_m: 0.3,
+            ground_band_m: 0.01,
+            ground_foot_radius_m: 0.1,
             sogm_dl_m: 0.03,
             sogm_dt_s: 0.03,
             sogm_isolated_min_neighbors: 3,
@@ -205,6 +217,8 @@ impl AnnotateConfig {
             check(field, positive(v), "must be finite and > 0")?;
         }
         check("ground_clearance_m", non_negative(self.ground_clearance_m), "must be >= 0")?;
+        check("ground_band_m", non_negative(self.ground_band_m), "must be >= 0")?;
+        check("ground_foot_radius_m", non_negative(self.ground_foot_radius_m), "must be >= 0")?;
         check("new_point_voxel_m", non_negative(self.new_point_voxel_m), "must be >= 0")?;
         check("sogm_open_dilate_m", non_negative(self.sogm_open_dilate_m), "must be >= 0")?;
         check("dynamic_max_occupancy", in_unit(self.dynamic_max_occupancy), "must be in [0, 1]")?;

@@ -11,6 +11,12 @@
 //! the area of the dynamic SOGM cells (at the SOGM grid) farther than 0.5 m from every moving
 //! person, per frame. Positions are compared in the simulator's frame: the corrected trajectory
 //! is aligned on `gt_pose.ply` in 2D (x, y, yaw) first.
+//!
+//! What the pipeline can know: by its definition, an object that never moved is permanent.
+//! Given where the movable objects stood in the sessions the map was built from
+//! ([`NeverAbsent`]), a movable truth point at a place a movable object occupied in every one
+//! of them is one no method could call movable; [`EvalReport::knowable`] is the confusion
+//! matrix without those points.
 
 use crate::AnnotateError;
 use crate::inputs::{SessionInputs, frame_pose_from_trajectory, time_span};
@@ -29,6 +35,10 @@ pub const OBSERVED_MIN_POINTS: usize = 10;
 pub const COVER_DIST_M: f32 = 0.3;
 /// A dynamic SOGM cell farther than this from every moving person is a false one, m.
 pub const FALSE_DIST_M: f32 = 0.5;
+
+/// Whether a point (simulator frame, m) lies where a movable object stood in every session of
+/// the map: a movable truth point there was never absent, so no method could call it movable.
+pub type NeverAbsent<'a> = &'a (dyn Fn([f64; 3]) -> bool + Sync);
 
 /// Point counts `[truth][predicted]` over the five labels.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
@@ -150,6 +160,11 @@ pub struct EvalReport {
     pub frames: usize,
     /// The confusion matrix.
     pub confusion: Confusion,
+    /// The confusion matrix without the movable truth points that were never absent from the
+    /// map's sessions (equal to `confusion` without a [`NeverAbsent`] test).
+    pub knowable: Confusion,
+    /// Movable truth points left out of `knowable`.
+    pub never_absent_movable: u64,
     /// SOGM measures (`None` without `actors.csv`).
     pub sogm: Option<SogmMetrics>,
 }
@@ -211,6 +226,15 @@ fn align_2d(pairs: &[(Iso3, Iso3)]) -> Iso3 {
 
 /// Measures a session annotated by [`crate::annotate_session`] (needs `gt_frames/`).
 pub fn evaluate_session(dataset: &Dataset, name: &str) -> Result<EvalReport, AnnotateError> {
+    evaluate_session_with(dataset, name, None)
+}
+
+/// As [`evaluate_session`], and with `never_absent`, the [`EvalReport::knowable`] matrix.
+pub fn evaluate_session_with(
+    dataset: &Dataset,
+    name: &str,
+    never_absent: Option<NeverAbsent<'_>>,
+) -> Result<EvalReport, AnnotateError> {
     let session = dataset.session(name)?;
     let inputs = SessionInputs::load(session.clone())?;
     let traj_path = session.annotation_dir().join("correct_traj.ply");
@@ -222,7 +246,8 @@ pub fn evaluate_session(dataset: &Dataset, name: &str) -> Result<EvalReport, Ann
     let est_sensor = inputs.to_sensor(&est);
     let actors_path = session.sim_dir().join("actors.csv");
     let actors = if actors_path.exists() { Some(read_actors(&actors_path)?) } else { None };
-    let results: Vec<Result<(Confusion, Option<SogmMetrics>), AnnotateError>> = (0..inputs.frames.len())
+    type FrameMeasures = (Confusion, Confusion, u64, Option<SogmMetrics>);
+    let results: Vec<Result<FrameMeasures, AnnotateError>> = (0..inputs.frames.len())
         .into_par_iter()
         .map_init(PlyReader::new, |reader, i| {
             let entry = &inputs.frames[i];
@@ -238,58 +263,111 @@ pub fn evaluate_session(dataset: &Dataset, name: &str) -> Result<EvalReport, Ann
             let truth: Vec<Label> = cats.iter().map(|c| c.ideal_label()).collect();
             let mut conf = Confusion::default();
             conf.add(&truth, &pred);
-            let sogm = match (&actors, gt_to) {
-                (Some(a), Some(to_gt)) => {
-                    let at = a.get(&entry.stamp.0).map(Vec::as_slice).unwrap_or(&[]);
-                    Some(frame_sogm_metrics(reader, &inputs, &session, i, &est_sensor, to_gt, &cats, at)?)
+            let wants_knowable = never_absent.is_some() && truth.contains(&Label::Movable);
+            let sim = match gt_to {
+                Some(to_gt) if actors.is_some() || wants_knowable => {
+                    frame_in_sim(reader, &inputs, i, &est_sensor, to_gt)?
                 }
                 _ => None,
             };
-            Ok((conf, sogm))
+            let (knowable, left_out) = match never_absent {
+                Some(test) if wants_knowable => {
+                    let keep: Vec<bool> = truth
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &t)| {
+                            t != Label::Movable || !sim.as_ref().and_then(|pts| pts.get(k)).is_some_and(|p| test(*p))
+                        })
+                        .collect();
+                    let pick = |v: &[Label]| -> Vec<Label> {
+                        v.iter().zip(&keep).filter(|(_, k)| **k).map(|(l, _)| *l).collect()
+                    };
+                    let mut c = Confusion::default();
+                    c.add(&pick(&truth), &pick(&pred));
+                    (c, keep.iter().filter(|k| !**k).count() as u64)
+                }
+                _ => (conf, 0),
+            };
+            let sogm = match (&actors, gt_to) {
+                (Some(a), Some(to_gt)) => {
+                    let at = a.get(&entry.stamp.0).map(Vec::as_slice).unwrap_or(&[]);
+                    Some(frame_sogm_metrics(reader, &session, entry.stamp, sim.as_deref(), to_gt, &cats, at)?)
+                }
+                _ => None,
+            };
+            Ok((conf, knowable, left_out, sogm))
         })
         .collect();
     let mut confusion = Confusion::default();
+    let mut knowable = Confusion::default();
+    let mut never_absent_movable = 0;
     let mut sogm: Option<SogmMetrics> = None;
     for r in results {
-        let (c, s) = r?;
+        let (c, k, n, s) = r?;
         confusion.merge(&c);
+        knowable.merge(&k);
+        never_absent_movable += n;
         if let Some(s) = s {
             sogm.get_or_insert_default().merge(&s);
         }
     }
-    Ok(EvalReport { session: name.to_string(), frames: inputs.frames.len(), confusion, sogm })
+    Ok(EvalReport {
+        session: name.to_string(),
+        frames: inputs.frames.len(),
+        confusion,
+        knowable,
+        never_absent_movable,
+        sogm,
+    })
 }
 
-#[allow(clippy::too_many_arguments)]
-fn frame_sogm_metrics(
+/// The raw points of frame `i` in the simulator frame (the corrected trajectory aligned by
+/// `to_gt`), or `None` when the trajectory does not cover the frame.
+fn frame_in_sim(
     reader: &mut PlyReader,
     inputs: &SessionInputs,
-    session: &foresee_io::Session,
     i: usize,
     est_sensor: &foresee_core::Trajectory,
+    to_gt: Iso3,
+) -> Result<Option<Vec<[f64; 3]>>, AnnotateError> {
+    let cloud = inputs.read_frame(reader, i)?;
+    let (a, b) = time_span(&cloud);
+    let Some(pose) = frame_pose_from_trajectory(est_sensor, inputs.frames[i].stamp, a, b) else {
+        return Ok(None);
+    };
+    let sim = pose
+        .to_world(&cloud)
+        .iter()
+        .map(|p| {
+            let q = to_gt * nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            [q.x, q.y, q.z]
+        })
+        .collect();
+    Ok(Some(sim))
+}
+
+/// The SOGM measures of one frame; `sim` are its raw points in the simulator frame.
+fn frame_sogm_metrics(
+    reader: &mut PlyReader,
+    session: &foresee_io::Session,
+    stamp: foresee_core::Stamp,
+    sim: Option<&[[f64; 3]]>,
     to_gt: Iso3,
     cats: &[SimCategory],
     actors: &[Actor],
 ) -> Result<SogmMetrics, AnnotateError> {
-    let entry = &inputs.frames[i];
     let moving: Vec<[f32; 2]> = actors.iter().filter(|a| a.moving).map(|a| [a.x, a.y]).collect();
     let mut m = SogmMetrics { frames: 1, moving_positions: moving.len(), ..Default::default() };
     // Moving-person raw points in the simulator frame: which actors the lidar saw.
-    let cloud = inputs.read_frame(reader, i)?;
-    let (a, b) = time_span(&cloud);
-    let pose = frame_pose_from_trajectory(est_sensor, entry.stamp, a, b);
-    let mut person_pts: Vec<[f32; 2]> = Vec::new();
-    if let Some(pose) = pose {
-        let world = pose.to_world(&cloud);
-        for (p, c) in world.iter().zip(cats) {
-            if *c == SimCategory::MovingPerson {
-                let q = to_gt * nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-                person_pts.push([q.x as f32, q.y as f32]);
-            }
-        }
-    }
+    let person_pts: Vec<[f32; 2]> = sim
+        .unwrap_or(&[])
+        .iter()
+        .zip(cats)
+        .filter(|(_, c)| **c == SimCategory::MovingPerson)
+        .map(|(q, _)| [q[0] as f32, q[1] as f32])
+        .collect();
     // Dynamic SOGM points in the simulator frame.
-    let table = reader.read_element(&session.collisions_path(entry.stamp), "vertex", &["x", "y", "classif"])?;
+    let table = reader.read_element(&session.collisions_path(stamp), "vertex", &["x", "y", "classif"])?;
     let col = |n: &str| table.get(n).map(|c| c.to_f64_vec()).unwrap_or_default();
     let (xs, ys, cs) = (col("x"), col("y"), col("classif"));
     let dynamic: Vec<[f32; 2]> = (0..xs.len())

@@ -39,7 +39,9 @@ pub mod sogm;
 
 pub use config::{AnnotateConfig, MapBuildConfig};
 pub use error::AnnotateError;
-pub use eval::{ClassMetrics, Confusion, EvalReport, SogmMetrics, evaluate_session};
+pub use eval::{
+    ClassMetrics, Confusion, EvalReport, NeverAbsent, SogmMetrics, evaluate_session, evaluate_session_with,
+};
 pub use inputs::SessionInputs;
 pub use mapping::{MapBuildOptions, MapBuildReport, build_map};
 pub use pipeline::{

@@ -484,6 +484,7 @@ fn run_session(
     // 4. Back-projection to every raw point and SOGM points, per frame in parallel.
     let t0 = Instant::now();
     let index = LabelIndex::new(&points, final_labels.clone(), cfg.ray_voxel_m, cfg.max_backproject_dist_m, map.limits)
+        .and_then(|i| i.with_feet(&points, cfg.ground_band_m, cfg.ground_foot_radius_m))
         .map_err(morpho("label index"))?;
     let statics_xy: Vec<[f32; 2]> = points
         .iter()

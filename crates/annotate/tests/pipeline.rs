@@ -6,7 +6,7 @@
 
 use foresee_annotate::{
     AnnotateConfig, AnnotateError, AnnotateOptions, LoadedMap, MapBuildConfig, MapBuildOptions, SessionOutcome,
-    annotate_session, annotate_sessions, build_map, evaluate_session,
+    annotate_session, annotate_sessions, build_map, evaluate_session, evaluate_session_with,
 };
 use foresee_core::{Iso3, Label, PointCloud, Stamp, Trajectory};
 use foresee_io::Dataset;
@@ -154,6 +154,31 @@ fn tiny_building_end_to_end_and_bad_inputs() {
     let sogm = e.sogm.unwrap();
     assert!(sogm.coverage().unwrap_or(0.0) >= 0.5, "{sogm:?}");
     assert!(sogm.false_area_per_frame_m2() < 0.5, "{sogm:?}");
+
+    // What the pipeline can know: the movable truth points that stood on furniture of every
+    // map session are left out of `knowable`, and only they.
+    let movable = |c: &foresee_annotate::Confusion| c.counts[Label::Movable.as_u8() as usize].iter().sum::<u64>();
+    assert!(movable(&e.confusion) > 0, "the crowd session sees furniture");
+    assert_eq!((e.knowable, e.never_absent_movable), (e.confusion, 0), "without a test, nothing is left out");
+    let all = evaluate_session_with(&dataset, &crowd, Some(&|_| true)).unwrap();
+    assert_eq!(all.confusion, e.confusion);
+    assert_eq!((movable(&all.knowable), all.never_absent_movable), (0, movable(&e.confusion)));
+    assert_eq!(all.knowable.total(), e.confusion.total() - movable(&e.confusion));
+    let world = |s: &str| dataset.session(s).unwrap().sim_dir().join("world.json");
+    let t = foresee_record::world_file::MovablePresence::TOLERANCE_M;
+    let presence = foresee_record::world_file::MovablePresence::read(&[world(&mapping)], t).unwrap();
+    let same = foresee_record::world_file::MovablePresence::read(&[world(&crowd)], t).unwrap();
+    let under_map = evaluate_session_with(&dataset, &crowd, Some(&|p| presence.in_every_world(p))).unwrap();
+    let under_own = evaluate_session_with(&dataset, &crowd, Some(&|p| same.in_every_world(p))).unwrap();
+    eprintln!(
+        "never absent: {} of {} (own furniture: {})",
+        under_map.never_absent_movable,
+        movable(&e.confusion),
+        under_own.never_absent_movable
+    );
+    assert_eq!(movable(&under_map.knowable) + under_map.never_absent_movable, movable(&e.confusion));
+    // the crowd session's own tables hold its table points (chairs and still people aside)
+    assert!(under_own.never_absent_movable > under_map.never_absent_movable, "furniture was drawn again");
 
     // Resumable: a finished session is skipped.
     let again = annotate_session(&dataset, &crowd, &map, &cfg, &AnnotateOptions::default(), &|_| {}).unwrap();

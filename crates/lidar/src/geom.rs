@@ -123,6 +123,33 @@ impl Aabb {
 const AABB_PAD_M: f64 = 1e-7;
 
 impl Shape {
+    /// Euclidean distance from `p` to the surface, negative inside (exact outside; inside, the
+    /// distance to the nearest face or the axis's end caps).
+    pub fn signed_distance(&self, p: Point3<f64>) -> f64 {
+        match *self {
+            Shape::Sphere { center, radius } => (p - center).norm() - radius,
+            Shape::Capsule { a, b, radius } => {
+                let ab = b - a;
+                let len2 = ab.norm_squared();
+                let s = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                (p - (a + s * ab)).norm() - radius
+            }
+            Shape::Cylinder { center_xy, radius, z_min, z_max } => {
+                let dr = (p.x - center_xy[0]).hypot(p.y - center_xy[1]) - radius;
+                let dz = (z_min - p.z).max(p.z - z_max);
+                if dr > 0.0 && dz > 0.0 { dr.hypot(dz) } else { dr.max(dz) }
+            }
+            Shape::Box { center, half_extents, yaw_rad } => {
+                let (s, c) = yaw_rad.sin_cos();
+                let o = p - center;
+                let local = [c * o.x + s * o.y, -s * o.x + c * o.y, o.z];
+                let q: [f64; 3] = std::array::from_fn(|k| local[k].abs() - half_extents[k]);
+                let outside = q.iter().map(|v| v.max(0.0).powi(2)).sum::<f64>().sqrt();
+                outside + q.iter().copied().fold(f64::NEG_INFINITY, f64::max).min(0.0)
+            }
+        }
+    }
+
     /// A conservative world-frame bounding box (padded by 0.1 µm).
     pub fn aabb(&self) -> Aabb {
         let b = match *self {

@@ -111,6 +111,13 @@ pub struct WorldRow {
     pub loc_ate_m: Option<f64>,
     /// IoU of ground, permanent, movable, dynamic on the crowd session.
     pub iou: [Option<f64>; 4],
+    /// Movable IoU without the truth points that were never absent from the map's sessions
+    /// (what the pipeline can know; the movable goal's measure when known).
+    #[serde(default)]
+    pub movable_knowable: Option<f64>,
+    /// Share of the movable truth points that were never absent.
+    #[serde(default)]
+    pub never_absent_share: Option<f64>,
     /// Share of the crowd session's points labelled uncertain.
     pub uncertain: f64,
     /// NoPreds, LinSOGM, GtSOGM.
@@ -152,7 +159,13 @@ fn failures(row: &WorldRow) -> Vec<String> {
     let mut out = Vec::new();
     let names = ["ground", "permanent", "movable", "dynamic"];
     let mins = [GOALS.ground, GOALS.permanent, GOALS.movable, GOALS.dynamic];
-    for ((name, min), iou) in names.iter().zip(mins).zip(row.iou) {
+    // movable is judged on what the pipeline can know, when the map's sessions say it
+    let mut iou = row.iou;
+    if row.movable_knowable.is_some() {
+        iou[2] = row.movable_knowable;
+    }
+    let names = names.map(|n| if n == "movable" && row.movable_knowable.is_some() { "knowable movable" } else { n });
+    for ((name, min), iou) in names.iter().zip(mins).zip(iou) {
         match iou {
             Some(v) if v < min => out.push(format!("{name} IoU {v:.3} < {min:.2}")),
             // no truth point of the class in view: nothing to measure, nothing missed
@@ -212,6 +225,8 @@ pub fn run_generalize(a: &GeneralizeOptions, obs: &dyn Observer) -> Result<Gener
                 slam_ate_m: None,
                 loc_ate_m: None,
                 iou: [None; 4],
+                movable_knowable: None,
+                never_absent_share: None,
                 uncertain: 0.0,
                 nav: Vec::new(),
                 failures: vec![format!("the pipeline failed: {why}")],
@@ -283,6 +298,12 @@ fn run_world(spec: &str, dir: &Path, a: &GeneralizeOptions, runs: usize, obs: &d
         slam_ate_m: slam.metrics.as_ref().map(|m| m.0.rmse_m),
         loc_ate_m: loc.metrics.as_ref().map(|m| m.0.rmse_m),
         iou: [0, 1, 2, 3].map(|i| ann.classes.get(i).and_then(|c| c.iou)),
+        movable_knowable: ann.movable_knowable.as_ref().and_then(|c| c.iou),
+        never_absent_share: ann
+            .classes
+            .get(2)
+            .filter(|c| c.truth_points > 0 && ann.movable_knowable.is_some())
+            .map(|c| ann.never_absent_movable as f64 / c.truth_points as f64),
         uncertain: ann.uncertain_fraction,
         nav,
         failures: Vec::new(),
@@ -380,10 +401,13 @@ fn markdown(rows: &[WorldRow], a: &GeneralizeOptions, runs: usize) -> String {
         "Generated worlds {}..{} (seed {}; kinds offices, L, T in turn), crowd {:.2} /m², {} navigation run(s) \
          per method. IoU of the crowd session's automatic labels against the truth; ATE of PointMap (SLAM of the \
          mapping session, localization of the crowd session on its map). Goals: ground ≥ {:.2}, permanent ≥ \
-         {:.2}, movable ≥ {:.2}, dynamic ≥ {:.2}, uncertain ≤ {:.0} %, localization ATE ≤ {:.0} cm.\n\n\
-         | World | Rooms | SLAM ATE (cm) | Loc. ATE (cm) | Ground | Permanent | Movable | Dynamic | Uncertain | \
-         NoPreds %C / %R / T_f | LinSOGM %C / %R / T_f | GtSOGM %C / %R / T_f | Goals |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---|---|\n",
+         {:.2}, movable ≥ {:.2}, dynamic ≥ {:.2}, uncertain ≤ {:.0} %, localization ATE ≤ {:.0} cm. Movable \
+         (knowable): the movable IoU without the truth points that stood on a table or chair of every mapping \
+         and refinement session (never absent, so permanent by the method's definition), with their share \
+         of the movable truth; the movable goal is judged on it.\n\n\
+         | World | Rooms | SLAM ATE (cm) | Loc. ATE (cm) | Ground | Permanent | Movable | Movable (knowable) | \
+         Dynamic | Uncertain | NoPreds %C / %R / T_f | LinSOGM %C / %R / T_f | GtSOGM %C / %R / T_f | Goals |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---|---|\n",
         a.seed,
         a.seed + a.worlds as u64 - 1,
         a.seed,
@@ -404,7 +428,7 @@ fn markdown(rows: &[WorldRow], a: &GeneralizeOptions, runs: usize) -> String {
     };
     for r in rows {
         md += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {} | {} | {} |\n",
             r.spec,
             r.rooms,
             cm(r.slam_ate_m),
@@ -412,6 +436,10 @@ fn markdown(rows: &[WorldRow], a: &GeneralizeOptions, runs: usize) -> String {
             f3(r.iou[0]),
             f3(r.iou[1]),
             f3(r.iou[2]),
+            match (r.movable_knowable, r.never_absent_share) {
+                (Some(v), Some(share)) => format!("{v:.3} ({:.0} % never absent)", 100.0 * share),
+                (v, _) => f3(v),
+            },
             f3(r.iou[3]),
             100.0 * r.uncertain,
             nav_cell(r, "NoPreds"),
@@ -435,6 +463,9 @@ fn markdown(rows: &[WorldRow], a: &GeneralizeOptions, runs: usize) -> String {
     line("Localization ATE (cm)", spread(rows.iter().map(|r| r.loc_ate_m)), 100.0, 1);
     for (i, c) in ["Ground", "Permanent", "Movable", "Dynamic"].iter().enumerate() {
         line(&format!("{c} IoU"), spread(rows.iter().map(|r| r.iou[i])), 1.0, 3);
+        if i == 2 {
+            line("Movable IoU (knowable)", spread(rows.iter().map(|r| r.movable_knowable)), 1.0, 3);
+        }
     }
     line("Uncertain (%)", spread(rows.iter().map(|r| Some(r.uncertain))), 100.0, 1);
     for m in ["NoPreds", "LinSOGM", "GtSOGM"] {
@@ -470,6 +501,8 @@ mod tests {
             slam_ate_m: Some(0.02),
             loc_ate_m: loc,
             iou,
+            movable_knowable: None,
+            never_absent_share: None,
             uncertain,
             nav: vec![NavRow {
                 method: "GtSOGM".into(),
@@ -496,6 +529,20 @@ mod tests {
     }
 
     #[test]
+    fn the_movable_goal_is_judged_on_what_the_pipeline_can_know() {
+        let mut r = row([Some(0.99), Some(0.97), Some(0.10), Some(0.9)], 0.02, Some(0.03));
+        r.movable_knowable = Some(0.85);
+        r.never_absent_share = Some(0.6);
+        assert!(failures(&r).is_empty(), "{:?}", failures(&r));
+        r.movable_knowable = Some(0.5);
+        assert_eq!(failures(&r), ["knowable movable IoU 0.500 < 0.70"]);
+        r.failures = failures(&r);
+        let md = markdown(&[r], &GeneralizeOptions { worlds: 1, seed: 1, ..GeneralizeOptions::default() }, 2);
+        assert!(md.contains("| 0.100 | 0.500 (60 % never absent) | 0.900 |"), "{md}");
+        assert!(md.contains("| Movable IoU (knowable) | 0.500 ± 0.000 [0.500, 0.500] |"), "{md}");
+    }
+
+    #[test]
     fn the_table_has_a_row_per_world_the_spread_and_the_failing_worlds() {
         let mut a = row([Some(0.99), Some(0.97), Some(0.8), Some(0.9)], 0.02, Some(0.03));
         let mut b = row([Some(0.97), Some(0.95), Some(0.4), Some(0.8)], 0.04, Some(0.05));
@@ -504,7 +551,10 @@ mod tests {
         b.failures = failures(&b);
         let opts = GeneralizeOptions { worlds: 2, seed: 1, ..GeneralizeOptions::default() };
         let md = markdown(&[a, b], &opts, 2);
-        assert!(md.contains("| random:l:1 | 4 | 2.0 | 3.0 | 0.990 | 0.970 | 0.800 | 0.900 | 2.0 % | - | - |"), "{md}");
+        assert!(
+            md.contains("| random:l:1 | 4 | 2.0 | 3.0 | 0.990 | 0.970 | 0.800 | - | 0.900 | 2.0 % | - | - |"),
+            "{md}"
+        );
         assert!(md.contains("0.5 / 10.0 / 100 (2/2) | all met |"), "{md}");
         assert!(md.contains("| Movable IoU | 0.600 ± 0.283 [0.400, 0.800] |"), "{md}");
         assert!(md.contains("1 of 2 worlds meet every"), "{md}");

@@ -98,6 +98,36 @@ pub struct AnnotationRow {
     pub uncertain_fraction: f64,
     /// Share of the true future occupancy the SOGM points cover, when known.
     pub sogm_coverage: Option<f64>,
+    /// Movable, without the truth points that were never absent from the map's sessions
+    /// (what the pipeline can know); `None` when a map session has no `sim/world.json`.
+    pub movable_knowable: Option<foresee_annotate::ClassMetrics>,
+    /// The movable truth points left out of `movable_knowable`.
+    pub never_absent_movable: u64,
+}
+
+/// Where the movable objects stood in every session `sessions` (a map's mapping and
+/// refinement sessions), from their `sim/world.json`; `None` when one of them has none.
+pub fn movable_presence(
+    dataset: &Dataset,
+    sessions: &[String],
+) -> Result<Option<foresee_record::world_file::MovablePresence>> {
+    let mut paths = Vec::with_capacity(sessions.len());
+    for s in sessions {
+        let p = dataset.session(s)?.sim_dir().join("world.json");
+        if !p.exists() {
+            return Ok(None);
+        }
+        paths.push(p);
+    }
+    if paths.is_empty() {
+        return Ok(None);
+    }
+    let presence = foresee_record::world_file::MovablePresence::read(
+        &paths,
+        foresee_record::world_file::MovablePresence::TOLERANCE_M,
+    )
+    .map_err(|e| crate::PipelineError::refused(e.to_string()))?;
+    Ok(Some(presence))
 }
 
 /// Map build (mapping + refinement sessions), annotation of the crowd sessions and the
@@ -113,7 +143,7 @@ pub fn annotation_stage(
 ) -> Result<Vec<AnnotationRow>> {
     use foresee_annotate::{
         AnnotateConfig, AnnotateOptions, LoadedMap, MapBuildConfig, MapBuildOptions, SessionOutcome, annotate_sessions,
-        build_map, evaluate_session,
+        build_map, evaluate_session_with,
     };
     let refine: Vec<String> = dataset.sessions()?.into_iter().filter(|s| s != mapping && !crowds.contains(s)).collect();
     let opts = MapBuildOptions {
@@ -147,6 +177,9 @@ pub fn annotation_stage(
     }
     let cfg = AnnotateConfig { ray_every_frames: plan.ray_every, ..AnnotateConfig::default() };
     let map = LoadedMap::load(dataset, Some(ANNOTATION_MAP), &cfg)?;
+    let map_sessions: Vec<String> = std::iter::once(built.mapping.clone()).chain(built.refine.clone()).collect();
+    let presence = movable_presence(dataset, &map_sessions)?;
+    let never_absent = |p: [f64; 3]| presence.as_ref().is_some_and(|m| m.in_every_world(p));
     let t0 = Instant::now();
     let reports = annotate_sessions(dataset, crowds, &map, &cfg, &AnnotateOptions { force: false, seed: 0 }, &|e| {
         annotate_progress(obs, e)
@@ -163,8 +196,10 @@ pub fn annotation_stage(
         if let SessionOutcome::Failed(why) = &r.outcome {
             refuse!("annotation of {} failed: {why}", r.session);
         }
-        let ev = evaluate_session(dataset, &r.session)?;
+        let test: Option<foresee_annotate::NeverAbsent<'_>> = presence.as_ref().map(|_| &never_absent as _);
+        let ev = evaluate_session_with(dataset, &r.session, test)?;
         let cls = ev.confusion.classes();
+        let movable_knowable = presence.as_ref().map(|_| ev.knowable.class(foresee_core::Label::Movable));
         let cover = ev.sogm.as_ref().and_then(foresee_annotate::eval::SogmMetrics::coverage);
         md += &format!(
             "| {} | {} | {} |\n",
@@ -179,6 +214,7 @@ pub fn annotation_stage(
         rows.push(serde_json::json!({
             "session": r.session, "frames": r.frames, "stage_s": r.stage_s,
             "classes": cls, "uncertain_fraction": ev.confusion.uncertain_fraction(), "sogm_coverage": cover,
+            "movable_knowable": movable_knowable, "never_absent_movable": ev.never_absent_movable,
         }));
         out.push(AnnotationRow {
             session: r.session.clone(),
@@ -186,6 +222,8 @@ pub fn annotation_stage(
             classes: cls,
             uncertain_fraction: ev.confusion.uncertain_fraction(),
             sogm_coverage: cover,
+            movable_knowable,
+            never_absent_movable: ev.never_absent_movable,
         });
     }
     obs.line(md.trim_end());

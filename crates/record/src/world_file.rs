@@ -2,7 +2,7 @@
 //! bounds and seeds), so that it can be drawn and compared against later.
 
 use foresee_core::SimCategory;
-use foresee_lidar::{Shape, Solid};
+use foresee_lidar::{Aabb, Shape, Solid};
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -167,4 +167,97 @@ pub fn read_world(path: &Path) -> Result<(WorldRecord, Vec<Solid>), WorldFileErr
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok((rec, solids))
+}
+
+/// Where the movable objects (tables, chairs) of several recorded worlds stood, as the
+/// evaluation of the labels needs it: a movable point that lies on one of them in every
+/// session a map was built from was never seen absent, so no method could call it movable.
+#[derive(Debug, Clone)]
+pub struct MovablePresence {
+    /// Each world's movable shapes with their bounding boxes padded by the tolerance.
+    worlds: Vec<Vec<(Shape, Aabb)>>,
+    tolerance_m: f64,
+}
+
+impl MovablePresence {
+    /// The tolerance the evaluations use, m: the lidar's range noise, the trajectory's
+    /// alignment on the truth and the map's voxel are each a few centimetres.
+    pub const TOLERANCE_M: f64 = 0.10;
+
+    /// The movable solids of each `world.json` in `paths`; a point counts as on a solid within
+    /// `tolerance_m` of its surface or inside it.
+    pub fn read(paths: &[PathBuf], tolerance_m: f64) -> Result<MovablePresence, WorldFileError> {
+        let mut worlds = Vec::with_capacity(paths.len());
+        for p in paths {
+            let (_, solids) = read_world(p)?;
+            worlds.push(movable_shapes(&solids, tolerance_m));
+        }
+        Ok(MovablePresence { worlds, tolerance_m })
+    }
+
+    /// From solids already in memory, one list per world.
+    pub fn from_solids(worlds: &[Vec<Solid>], tolerance_m: f64) -> MovablePresence {
+        MovablePresence { worlds: worlds.iter().map(|s| movable_shapes(s, tolerance_m)).collect(), tolerance_m }
+    }
+
+    /// Whether every world has a movable solid within the tolerance of `p` (false without worlds).
+    pub fn in_every_world(&self, p: [f64; 3]) -> bool {
+        !self.worlds.is_empty()
+            && self.worlds.iter().all(|w| {
+                w.iter().any(|(shape, b)| {
+                    (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k])
+                        && shape.signed_distance(Point3::from(p)) <= self.tolerance_m
+                })
+            })
+    }
+}
+
+fn movable_shapes(solids: &[Solid], tolerance_m: f64) -> Vec<(Shape, Aabb)> {
+    solids
+        .iter()
+        .filter(|s| s.category.ideal_label() == foresee_core::Label::Movable)
+        .map(|s| (s.shape, s.shape.aabb().padded(tolerance_m)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(x: f64, y: f64) -> Solid {
+        Solid {
+            shape: Shape::Box {
+                center: Point3::new(x, y, 0.4),
+                half_extents: Vector3::new(0.6, 0.4, 0.4),
+                yaw_rad: 0.3,
+            },
+            category: SimCategory::Table,
+            owner: 1,
+        }
+    }
+
+    #[test]
+    fn a_point_is_never_absent_only_when_every_world_has_furniture_there() {
+        let wall = Solid {
+            shape: Shape::Box {
+                center: Point3::new(0.0, 3.0, 1.5),
+                half_extents: Vector3::new(5.0, 0.1, 1.5),
+                yaw_rad: 0.0,
+            },
+            category: SimCategory::Wall,
+            owner: u32::MAX,
+        };
+        let same = vec![table(0.0, 0.0), wall];
+        let moved = vec![table(2.0, 0.0), wall];
+        let top = [0.0, 0.0, 0.8];
+        let t = MovablePresence::TOLERANCE_M;
+        assert!(MovablePresence::from_solids(&[same.clone(), same.clone()], t).in_every_world(top));
+        assert!(!MovablePresence::from_solids(&[same.clone(), moved.clone()], t).in_every_world(top));
+        // the tolerance: 5 cm above the top is on it, 20 cm is not
+        let p = MovablePresence::from_solids(std::slice::from_ref(&same), t);
+        assert!(p.in_every_world([0.0, 0.0, 0.85]) && !p.in_every_world([0.0, 0.0, 1.0]));
+        // walls are not movable; no world is no evidence
+        assert!(!p.in_every_world([0.0, 3.0, 1.0]));
+        assert!(!MovablePresence::from_solids(&[], t).in_every_world(top));
+    }
 }

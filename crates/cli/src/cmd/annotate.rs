@@ -8,10 +8,10 @@ use foresee_annotate::eval::{Confusion, SogmMetrics};
 use foresee_annotate::mapping::build_sessions;
 use foresee_annotate::{
     AnnotateConfig, AnnotateOptions, EvalReport, LoadedMap, MapBuildConfig, MapBuildOptions, SessionOutcome,
-    SessionReport, annotate_sessions, build_map, evaluate_session,
+    SessionReport, annotate_sessions, build_map, evaluate_session_with,
 };
 use foresee_io::Dataset;
-use foresee_pipeline::stages::annotate_progress;
+use foresee_pipeline::stages::{annotate_progress, movable_presence};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -149,8 +149,8 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
         );
     }
     let map = LoadedMap::load(&dataset, a.map.as_deref(), &cfg)?;
+    let used = build_sessions(&dataset, &map.name)?;
     let sessions: Vec<String> = if a.sessions.is_empty() {
-        let used = build_sessions(&dataset, &map.name)?;
         dataset.sessions()?.into_iter().filter(|s| !used.contains(s)).collect()
     } else {
         a.sessions.iter().filter(|s| !s.is_empty()).cloned().collect()
@@ -163,11 +163,15 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
     let t0 = Instant::now();
     let reports = annotate_sessions(&dataset, &sessions, &map, &cfg, &opts, &|e| annotate_progress(&bars, e));
     let wall_s = t0.elapsed().as_secs_f64();
+    // what the pipeline can know: the map's sessions say where furniture never moved
+    let presence = if a.eval { movable_presence(&dataset, &used)? } else { None };
+    let never_absent = |p: [f64; 3]| presence.as_ref().is_some_and(|m| m.in_every_world(p));
+    let test: Option<foresee_annotate::NeverAbsent<'_>> = presence.as_ref().map(|_| &never_absent as _);
     let evals: Vec<(String, Result<EvalReport, String>)> = if a.eval {
         reports
             .iter()
             .filter(|r| !matches!(r.outcome, SessionOutcome::Failed(_)))
-            .map(|r| (r.session.clone(), evaluate_session(&dataset, &r.session).map_err(|e| e.to_string())))
+            .map(|r| (r.session.clone(), evaluate_session_with(&dataset, &r.session, test).map_err(|e| e.to_string())))
             .collect()
     } else {
         Vec::new()
@@ -177,7 +181,14 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
         let ev: Vec<_> = evals
             .iter()
             .map(|(s, e)| match e {
-                Ok(r) => eval_json(s, &r.confusion, r.sogm.as_ref()),
+                Ok(r) => {
+                    let mut v = eval_json(s, &r.confusion, r.sogm.as_ref());
+                    if presence.is_some() {
+                        v["movable_knowable"] = json!(r.knowable.class(foresee_core::Label::Movable));
+                        v["never_absent_movable"] = json!(r.never_absent_movable);
+                    }
+                    v
+                }
                 Err(why) => json!({"session": s, "error": why}),
             })
             .collect();
@@ -193,7 +204,7 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
     } else {
         print_summary(&map, &reports, wall_s);
         if a.eval {
-            print_eval(&evals);
+            print_eval(&evals, presence.is_some());
         }
     }
     if failed > 0 {
@@ -295,7 +306,7 @@ fn print_summary(map: &LoadedMap, reports: &[SessionReport], wall_s: f64) {
     println!("wall {wall_s:.1} s");
 }
 
-fn print_eval(evals: &[(String, Result<EvalReport, String>)]) {
+fn print_eval(evals: &[(String, Result<EvalReport, String>)], knowable: bool) {
     let f = |v: Option<f64>| v.map_or("   -  ".to_string(), |x| format!("{x:>6.3}"));
     println!("\nevaluation against the simulator's ground truth (IoU / precision / recall over labelled points)");
     println!(
@@ -325,6 +336,25 @@ fn print_eval(evals: &[(String, Result<EvalReport, String>)]) {
     }
     let (conf, sogm) = overall(evals);
     row("overall", &conf, sogm.as_ref());
+    if knowable {
+        println!(
+            "\nmovable, without the truth points that stood on furniture of every session of the map \
+             (never absent: permanent by the method's definition)"
+        );
+        for (name, r) in evals.iter().filter_map(|(n, e)| e.as_ref().ok().map(|r| (n, r))) {
+            let m = r.knowable.class(foresee_core::Label::Movable);
+            let truth = r.confusion.class(foresee_core::Label::Movable).truth_points;
+            println!(
+                "{:<22} {} {} {}   {} of {} movable truth points never absent",
+                name,
+                f(m.iou),
+                f(m.precision),
+                f(m.recall),
+                r.never_absent_movable,
+                truth
+            );
+        }
+    }
     println!(
         "goals: dynamic IoU ≥ 0.80, ground ≥ 0.97, permanent ≥ 0.95, movable ≥ 0.70, uncertain ≤ 10 %; \
          cover = observed moving people with a dynamic SOGM point within 0.3 m; false m² = dynamic SOGM area > 0.5 m from any moving person, per frame"

@@ -83,27 +83,7 @@ fn floor_only_from_above() {
 
 /// Distance from `p` to the surface of `shape` (signed: < 0 inside).
 fn signed_distance(shape: &Shape, p: Point3<f64>) -> f64 {
-    match *shape {
-        Shape::Sphere { center, radius } => (p - center).norm() - radius,
-        Shape::Capsule { a, b, radius } => {
-            let ab = b - a;
-            let s = ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
-            (p - (a + s * ab)).norm() - radius
-        }
-        Shape::Cylinder { center_xy, radius, z_min, z_max } => {
-            let dr = ((p.x - center_xy[0]).powi(2) + (p.y - center_xy[1]).powi(2)).sqrt() - radius;
-            let dz = (z_min - p.z).max(p.z - z_max);
-            if dr > 0.0 && dz > 0.0 { (dr * dr + dz * dz).sqrt() } else { dr.max(dz) }
-        }
-        Shape::Box { center, half_extents, yaw_rad } => {
-            let (s, c) = yaw_rad.sin_cos();
-            let o = p - center;
-            let l = [c * o.x + s * o.y, -s * o.x + c * o.y, o.z];
-            let q: Vec<f64> = (0..3).map(|k| l[k].abs() - half_extents[k]).collect();
-            let out = q.iter().map(|v| v.max(0.0).powi(2)).sum::<f64>().sqrt();
-            out + q.iter().cloned().fold(f64::NEG_INFINITY, f64::max).min(0.0)
-        }
-    }
+    shape.signed_distance(p)
 }
 
 /// Hits lie on the surface, points before them are outside, the normal points back.
