@@ -24,7 +24,6 @@ use foresee_core::{Iso3, Label, SimCategory};
 use foresee_io::Dataset;
 use foresee_io::ply::PlyReader;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
-use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -203,27 +202,6 @@ fn read_actors(path: &std::path::Path) -> Result<BTreeMap<i64, Vec<Actor>>, Anno
     Ok(out)
 }
 
-/// 2D rigid transform (x, y, yaw) that best maps `est` onto `gt` given paired poses.
-fn align_2d(pairs: &[(Iso3, Iso3)]) -> Iso3 {
-    if pairs.is_empty() {
-        return Iso3::identity();
-    }
-    let yaw = |p: &Iso3| p.rotation.euler_angles().2;
-    let (s, c) = pairs.iter().fold((0.0, 0.0), |(s, c), (e, g)| {
-        let d = yaw(g) - yaw(e);
-        (s + d.sin(), c + d.cos())
-    });
-    let dyaw = f64::atan2(s, c);
-    let r = UnitQuaternion::from_euler_angles(0.0, 0.0, dyaw);
-    let n = pairs.len() as f64;
-    let mut t = Vector3::zeros();
-    for (e, g) in pairs {
-        t += g.translation.vector - r * e.translation.vector;
-    }
-    t /= n;
-    Iso3::from_parts(Translation3::new(t.x, t.y, 0.0), r)
-}
-
 /// Measures a session annotated by [`crate::annotate_session`] (needs `gt_frames/`).
 pub fn evaluate_session(dataset: &Dataset, name: &str) -> Result<EvalReport, AnnotateError> {
     evaluate_session_with(dataset, name, None)
@@ -241,7 +219,7 @@ pub fn evaluate_session_with(
     let est = foresee_io::poses::read_poses(&traj_path, None)?;
     let gt_to = inputs.truth.as_ref().map(|gt| {
         let pairs: Vec<(Iso3, Iso3)> = est.iter().filter_map(|(s, e)| gt.at(s).map(|g| (*e, g))).collect();
-        align_2d(&pairs)
+        foresee_core::align_2d(&pairs)
     });
     let est_sensor = inputs.to_sensor(&est);
     let actors_path = session.sim_dir().join("actors.csv");
@@ -428,17 +406,4 @@ mod tests {
         assert_eq!(c.class(Label::Permanent).iou, None);
     }
 
-    #[test]
-    fn alignment_2d_recovers_a_shift() {
-        let to = Iso3::new(Vector3::new(1.0, -2.0, 0.0), Vector3::new(0.0, 0.0, 0.3));
-        let pairs: Vec<(Iso3, Iso3)> = (0..10)
-            .map(|k| {
-                let e = Iso3::new(Vector3::new(k as f64, 0.5 * k as f64, 0.0), Vector3::new(0.0, 0.0, 0.1 * k as f64));
-                (e, to * e)
-            })
-            .collect();
-        let got = align_2d(&pairs);
-        assert!((got.translation.vector - to.translation.vector).norm() < 1e-9);
-        assert!(got.rotation.angle_to(&to.rotation) < 1e-9);
-    }
 }

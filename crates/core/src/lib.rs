@@ -15,7 +15,7 @@ pub mod voxel;
 
 pub use cloud::{CloudError, PointCloud};
 pub use label::{Label, SimCategory};
-pub use pose::{Trajectory, TrajectoryError, interpolate_pose};
+pub use pose::{Trajectory, TrajectoryError, align_2d, interpolate_pose};
 pub use stamp::{Stamp, StampError};
 
 /// Rigid transform used for every pose: `Isometry3<f64>`.

@@ -55,6 +55,28 @@ pub fn renormalized(pose: &Iso3) -> Iso3 {
     Iso3::from_parts(pose.translation, UnitQuaternion::new_normalize(pose.rotation.into_inner()))
 }
 
+/// The rigid transform in the plane (x, y and yaw; no z, roll or pitch) that best maps the
+/// first pose of each pair onto the second: the mean yaw difference (on the circle), then the
+/// mean translation. Identity for no pair. Two frames of one floor (a SLAM map's and the
+/// simulator's) differ by such a transform.
+pub fn align_2d(pairs: &[(Iso3, Iso3)]) -> Iso3 {
+    if pairs.is_empty() {
+        return Iso3::identity();
+    }
+    let yaw = |p: &Iso3| p.rotation.euler_angles().2;
+    let (s, c) = pairs.iter().fold((0.0, 0.0), |(s, c), (from, to)| {
+        let d = yaw(to) - yaw(from);
+        (s + d.sin(), c + d.cos())
+    });
+    let r = UnitQuaternion::from_euler_angles(0.0, 0.0, f64::atan2(s, c));
+    let mut t = nalgebra::Vector3::zeros();
+    for (from, to) in pairs {
+        t += to.translation.vector - r * from.translation.vector;
+    }
+    t /= pairs.len() as f64;
+    Iso3::from_parts(Translation3::new(t.x, t.y, 0.0), r)
+}
+
 /// True when every component of the pose is finite.
 pub fn pose_is_finite(pose: &Iso3) -> bool {
     pose.translation.vector.iter().all(|v| v.is_finite()) && pose.rotation.coords.iter().all(|v| v.is_finite())
@@ -140,6 +162,21 @@ mod tests {
     use super::*;
     use nalgebra::{Point3, Vector3};
     use std::f64::consts::PI;
+
+    #[test]
+    fn alignment_2d_recovers_a_shift_and_a_turn() {
+        let to = Iso3::new(Vector3::new(1.0, -2.0, 0.0), Vector3::new(0.0, 0.0, 0.3));
+        let pairs: Vec<(Iso3, Iso3)> = (0..10)
+            .map(|k| {
+                let e = Iso3::new(Vector3::new(k as f64, 0.5 * k as f64, 0.0), Vector3::new(0.0, 0.0, 0.1 * k as f64));
+                (e, to * e)
+            })
+            .collect();
+        let got = align_2d(&pairs);
+        assert!((got.translation.vector - to.translation.vector).norm() < 1e-9);
+        assert!(got.rotation.angle_to(&to.rotation) < 1e-9);
+        assert_eq!(align_2d(&[]), Iso3::identity());
+    }
 
     fn pose(x: f64, y: f64, yaw: f64) -> Iso3 {
         Iso3::new(Vector3::new(x, y, 0.0), Vector3::new(0.0, 0.0, yaw))

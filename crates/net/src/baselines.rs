@@ -35,7 +35,7 @@ pub const ACTOR_RADIUS_M: f64 = 0.3;
 pub struct ActorRow {
     /// Actor id.
     pub id: u32,
-    /// Position, map frame, metres.
+    /// Position, metres: the simulator's frame as read, the map's after [`ActorTrack::in_frame`].
     pub xy: [f64; 2],
     /// Velocity, m/s.
     pub v: [f64; 2],
@@ -85,6 +85,20 @@ impl ActorTrack {
             }
         }
         Ok(track)
+    }
+
+    /// The track in another frame: positions mapped by `to` (a transform in the plane, such as
+    /// the simulator's frame → a SLAM map's, [`foresee_core::align_2d`]), velocities rotated.
+    pub fn in_frame(mut self, to: &foresee_core::Iso3) -> Self {
+        for (_, actors) in &mut self.rows {
+            for a in actors {
+                let p = to * nalgebra::Point3::new(a.xy[0], a.xy[1], 0.0);
+                let v = to.rotation * nalgebra::Vector3::new(a.v[0], a.v[1], 0.0);
+                a.xy = [p.x, p.y];
+                a.v = [v.x, v.y];
+            }
+        }
+        self
     }
 
     /// The actors at `stamp`, interpolated linearly between the two nearest rows (clamped at the
@@ -199,6 +213,20 @@ mod tests {
 
     fn grid() -> Grid2d {
         Grid2d { size: 21, cell_m: 0.12, max_pools: 20 }
+    }
+
+    #[test]
+    fn a_track_moves_into_the_map_frame_positions_and_velocities() {
+        let row = ActorRow { id: 3, xy: [1.0, 0.0], v: [0.5, 0.0], still: false };
+        let track = ActorTrack { rows: vec![(Stamp(0), vec![row])] };
+        let to = foresee_core::Iso3::new(
+            nalgebra::Vector3::new(0.2, -0.1, 0.0),
+            nalgebra::Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2),
+        );
+        let moved = track.in_frame(&to).rows[0].1[0];
+        assert!((moved.xy[0] - 0.2).abs() < 1e-12 && (moved.xy[1] - 0.9).abs() < 1e-12, "{moved:?}");
+        assert!(moved.v[0].abs() < 1e-12 && (moved.v[1] - 0.5).abs() < 1e-12, "velocity turns, does not shift");
+        assert_eq!((moved.id, moved.still), (3, false));
     }
 
     #[test]

@@ -202,11 +202,16 @@ pub fn evaluate(
     let n_past = data.merged_frames - 1;
     let grid = Grid2d::from_config(&net.grid);
     let plane = grid.size * grid.size;
+    // the actors in the frame of the labels: the session's trajectory is in its map's frame,
+    // which a SLAM map chooses itself (measured: 14 cm from the simulator's on an Atrium map)
     let tracks: Vec<Option<ActorTrack>> = sessions
         .iter()
         .map(|s| {
             let p = s.session.sim_dir().join("actors.csv");
-            if p.exists() { ActorTrack::read(&p).map(Some) } else { Ok(None) }
+            if !p.exists() {
+                return Ok(None);
+            }
+            Ok(Some(ActorTrack::read(&p)?.in_frame(&sim_to_map(s)?)))
         })
         .collect::<DataResult<_>>()?;
     let mut accs = vec![
@@ -287,6 +292,22 @@ pub fn eval_frames(
         picked = (0..max).map(|i| picked[i * n / max]).collect();
     }
     picked
+}
+
+/// The transform from the simulator's frame to the frame of `s`'s trajectory, from the
+/// true poses (`gt_pose.ply`) at its frames; identity without them.
+fn sim_to_map(s: &SessionData) -> DataResult<foresee_core::Iso3> {
+    let path = s.session.gt_pose_path();
+    if !path.exists() {
+        return Ok(foresee_core::Iso3::identity());
+    }
+    let truth = foresee_io::poses::read_poses(&path, s.frames.first().map(|f| f.stamp))?;
+    let pairs: Vec<_> = s
+        .frames
+        .iter()
+        .filter_map(|f| Some((truth.at(f.stamp)?, s.trajectory.at(f.stamp)?)))
+        .collect();
+    Ok(foresee_core::align_2d(&pairs))
 }
 
 #[cfg(test)]

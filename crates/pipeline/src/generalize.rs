@@ -137,9 +137,13 @@ pub struct GeneralizeReport {
     pub path: PathBuf,
 }
 
-/// The sessions of one world: (kind, seed, duration s).
+/// The sessions of one world: (kind, seed, duration s). The refinement sessions drive the
+/// mapping session's tour for as long: a floor of rooms and corridors is not swept in 45 s as
+/// the Atrium is, and a table absent only where no refinement session looked cannot be found
+/// to be movable (measured: in `random:l:101`, 45-s sessions covered 28–32 m of the mapping
+/// session's 76 m).
 fn plan(quick: bool, seed: u64) -> Vec<PlannedSession> {
-    let (m, r, c) = if quick { (30.0, 12.0, 12.0) } else { (120.0, 45.0, 45.0) };
+    let (m, r, c) = if quick { (30.0, 30.0, 12.0) } else { (120.0, 120.0, 45.0) };
     let s = seed * 10;
     vec![
         PlannedSession { kind: SessionKind::Mapping, seed: s + 1, duration_s: m },
