@@ -405,5 +405,4 @@ mod tests {
         assert_eq!(c.uncertain_fraction(), 0.25);
         assert_eq!(c.class(Label::Permanent).iou, None);
     }
-
 }

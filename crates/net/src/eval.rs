@@ -302,11 +302,7 @@ fn sim_to_map(s: &SessionData) -> DataResult<foresee_core::Iso3> {
         return Ok(foresee_core::Iso3::identity());
     }
     let truth = foresee_io::poses::read_poses(&path, s.frames.first().map(|f| f.stamp))?;
-    let pairs: Vec<_> = s
-        .frames
-        .iter()
-        .filter_map(|f| Some((truth.at(f.stamp)?, s.trajectory.at(f.stamp)?)))
-        .collect();
+    let pairs: Vec<_> = s.frames.iter().filter_map(|f| Some((truth.at(f.stamp)?, s.trajectory.at(f.stamp)?))).collect();
     Ok(foresee_core::align_2d(&pairs))
 }
 
