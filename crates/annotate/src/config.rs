@@ -85,9 +85,15 @@ pub struct AnnotateConfig {
     /// Default 0.06.
     pub new_point_voxel_m: f32,
     /// Closing of the map's permanent points over the new points: dilation radius, m. Default
-    /// 0.9 (paper §III-C "r = 0.9 m"; ref §8.4 step 2 uses 0.95).
+    /// 0.3 (ours; the paper's §III-C "r = 0.9 m" is [`AnnotateConfig::paper`], ref §8.4 step 2
+    /// uses 0.95). The closing gives the permanent label to new points near permanent ones;
+    /// 0.9 m reaches every person walking along a wall and every table or chair standing
+    /// against one. Measured on a generated office floor (development world
+    /// `random:offices:903`): 0.9 → 0.3 m takes the dynamic IoU from 0.838 to 0.993, the
+    /// permanent from 0.959 to 0.994 and the SOGM cover from 0.71 to 0.95; the Atrium's labels
+    /// stay within 0.003 (see `docs/results/annotation.md`).
     pub permanent_dilate_m: f32,
-    /// … erosion radius, m. Default 0.85 (ours; the reference erodes 0.05 m less than it dilates).
+    /// … erosion radius, m. Default 0.25 (ours; the reference erodes 0.05 m less than it dilates).
     pub permanent_erode_m: f32,
     /// Closing of the map's ground points over the new points: dilation radius, m. Default 0.2
     /// (paper §III-C "r = 0.2 m").
@@ -163,8 +169,8 @@ impl Default for AnnotateConfig {
             ray_voxel_m: 0.03,
             new_point_dist_m: 0.06,
             new_point_voxel_m: 0.06,
-            permanent_dilate_m: 0.9,
-            permanent_erode_m: 0.85,
+            permanent_dilate_m: 0.3,
+            permanent_erode_m: 0.25,
             ground_dilate_m: 0.2,
             ground_erode_m: 0.19,
             ground_max_abs_z_m: 0.2,
@@ -191,6 +197,17 @@ impl Default for AnnotateConfig {
 }
 
 impl AnnotateConfig {
+    /// The paper's parameters where foresee's differ: the permanent closing of r = 0.9 m
+    /// (erosion 0.85 m) and the back-projection without the foot rule.
+    pub fn paper() -> AnnotateConfig {
+        AnnotateConfig {
+            permanent_dilate_m: 0.9,
+            permanent_erode_m: 0.85,
+            ground_band_m: 0.0,
+            ..AnnotateConfig::default()
+        }
+    }
+
     /// Checks the fields; the error names the first bad one.
     pub fn validate(&self) -> Result<(), AnnotateError> {
         self.localization

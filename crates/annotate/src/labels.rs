@@ -197,7 +197,12 @@ mod tests {
 
     #[test]
     fn new_points_near_walls_become_permanent_far_ones_stay() {
-        let c = AnnotateConfig::default();
+        for c in [AnnotateConfig::default(), AnnotateConfig::paper()] {
+            near_walls_permanent_far_stay(&c);
+        }
+    }
+
+    fn near_walls_permanent_far_stay(c: &AnnotateConfig) {
         let mut map = Vec::new();
         let mut labels = Vec::new();
         for k in 0..100 {
@@ -206,13 +211,13 @@ mod tests {
             map.push([k as f32 * 0.05, -1.0, 0.0]); // floor line
             labels.push(Label::Ground);
         }
-        let trees = MapTrees::new(&map, &labels, &c).unwrap();
+        let trees = MapTrees::new(&map, &labels, c).unwrap();
         let mut new = vec![[2.0, 0.1, 1.0]]; // a new point on the wall
         for k in 0..20 {
             new.push([2.0 + k as f32 * 0.05, 3.0, 1.0]); // a new object far from the wall
         }
         new.push([1.0, 5.0, 0.01]); // floor seen only now, far from everything
-        let got = close_static(&trees, &new, &c).unwrap();
+        let got = close_static(&trees, &new, c).unwrap();
         assert_eq!(got[0], Some(Label::Permanent));
         assert!(got[1..21].iter().all(Option::is_none));
         assert_eq!(got[21], Some(Label::Ground));
@@ -220,8 +225,9 @@ mod tests {
         let all: Vec<[f32; 3]> = map.iter().chain(&new).copied().collect();
         let pos: Vec<bool> = (0..all.len()).map(|i| i < map.len() && labels[i] == Label::Permanent).collect();
         let neg: Vec<bool> = (0..all.len()).map(|i| i >= map.len()).collect();
-        let reference = closing_masked(&all, &pos, &neg, 0.9, 0.85).unwrap();
-        let ours = close_over(&trees.permanent, &new, &vec![true; new.len()], 0.9, 0.85).unwrap();
+        let (d, e) = (c.permanent_dilate_m, c.permanent_erode_m);
+        let reference = closing_masked(&all, &pos, &neg, d, e).unwrap();
+        let ours = close_over(&trees.permanent, &new, &vec![true; new.len()], d, e).unwrap();
         assert_eq!(&reference[map.len()..], &ours[..]);
     }
 }
