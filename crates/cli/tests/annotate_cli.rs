@@ -66,6 +66,18 @@ fn map_build_then_annotate_with_eval() {
     };
     assert!(iou("ground") > 0.9, "{overall}");
     assert!(iou("dynamic") > 0.5, "{overall}");
+    // what the pipeline can know: the mapping session's world says where furniture stood
+    let s0 = &v["eval"]["sessions"][0];
+    assert_eq!(s0["movable_knowable"]["label"], "movable", "{s0}");
+    assert!(s0["never_absent_movable"].is_u64(), "{s0}");
+
+    // the paper's parameters, as a preset that no config file can be mixed with
+    let out = foresee(&["annotate", root, "--paper", "--config", "x.toml"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
+    let paper: serde_json::Value =
+        serde_json::from_str(&ok(&["annotate", root, "--paper", "--force", "--eval", "--json"])).unwrap();
+    assert_eq!(paper["sessions"][0]["outcome"]["status"], "annotated");
 
     let out = foresee(&["annotate", root, "--sessions", &format!("{crowd},nope")]);
     assert!(!out.status.success());

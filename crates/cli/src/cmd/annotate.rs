@@ -78,6 +78,10 @@ pub struct AnnotateArgs {
     /// A TOML file with `AnnotateConfig` fields, over the defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// The paper's parameters where foresee's differ (the permanent closing of r = 0.9 m, no
+    /// foot rule in the back-projection).
+    #[arg(long, conflicts_with = "config")]
+    pub paper: bool,
     #[command(flatten)]
     pub run: super::RunFlags,
 }
@@ -136,6 +140,7 @@ pub fn annotate(a: AnnotateArgs) -> Result<()> {
     let _lock = super::lock_writer(&a.root)?;
     let cfg = match &a.config {
         Some(p) => foresee_io::config::load_toml::<AnnotateConfig>(p)?,
+        None if a.paper => AnnotateConfig::paper(),
         None => AnnotateConfig::default(),
     };
     cfg.validate()?;
