@@ -182,6 +182,7 @@ fn compare(config: &NetConfig, b: usize, points: usize, half_m: f32) -> f64 {
     let want = burn_step(&reference, &data, config);
     // an identical copy built apart: its own ids, its own running statistics
     let (got, twin) = host_step(model(config), &data);
+    eprintln!("{}: losses host {:?} burn {:?}", config.preset, got.losses, want.losses);
     for (name, (a, w)) in ["total", "ce_3d", "init", "prop"].iter().zip(got.losses.iter().zip(want.losses)) {
         assert!((a - w).abs() <= 1e-4 * (1.0 + w.abs()), "{name}: host {a} vs burn {w}");
     }
