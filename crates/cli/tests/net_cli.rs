@@ -235,6 +235,24 @@ fn train_resume_eval_predict() {
     fails(&["train", r, "--out", b, "--epochs", "3", "--resume", "--preset", "cpu", "--quiet"], &["`tiny`", "`cpu`"]);
     fails(&["eval", "sogm", r, "--checkpoint", a, "--preset", "cpu"], &["`tiny`", "`cpu`"]);
 
+    // a new run from a trained network's weights: same first batch, a lower first loss than
+    // from the initial weights; where the weights came from is recorded; a resumed run and
+    // another preset are refused
+    let out_g = dir.path().join("g");
+    let g = out_g.to_str().unwrap();
+    let mut args = vec!["train", r, "--out", g, "--epochs", "1", "--init", a];
+    args.extend(common);
+    ok(&args);
+    let (fresh, tuned) = (full[0].1, losses(&out_g)[0].1);
+    assert!(tuned < 0.9 * fresh, "first loss from the trained weights {tuned} vs from the initial ones {fresh}");
+    let init: serde_json::Value = serde_json::from_slice(&std::fs::read(out_g.join("init.json")).unwrap()).unwrap();
+    assert_eq!(init["init"], a);
+    assert_eq!(init["weights_sha256"].as_str().unwrap().len(), 64);
+    let o = run(&["train", r, "--out", g, "--epochs", "2", "--init", a, "--resume"]);
+    assert_eq!(o.status.code(), Some(2), "--init with --resume is a usage error");
+    fails(&["train", r, "--out", &format!("{g}2"), "--init", a, "--preset", "cpu", "--quiet"], &["`tiny`", "`cpu`"]);
+    fails(&["train", r, "--out", &format!("{g}3"), "--init", r, "--preset", "tiny", "--config", c], &["model.json"]);
+
     // evaluation with the baselines
     let json = ok(&["eval", "sogm", r, "--checkpoint", a, "--sessions", val_s, "--every", "4", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();

@@ -42,6 +42,11 @@ pub struct TrainOptions<'a> {
     pub resume: bool,
     /// Without `resume`, start afresh over a checkpoint in `out` (without: refused).
     pub force: bool,
+    /// Start a new run from the weights of this training folder (its `model.bpk`, checked
+    /// against its digest and the config): fine-tuning, or a training that goes on in a new
+    /// folder with a new schedule. The optimiser, the epoch and the sampler start afresh.
+    /// Refused with `resume` (a resumed run has its own weights).
+    pub init: Option<PathBuf>,
     /// Set (e.g. by a Ctrl-C handler) to save a checkpoint and stop after the current step.
     pub stop: &'a AtomicBool,
     /// Where the network trains (the CPU by default; a CUDA GPU with the `cuda` feature).
@@ -93,6 +98,8 @@ pub mod files {
     pub const STATE: &str = "train_state.json";
     /// The resolved [`crate::train_config::TrainConfig`].
     pub const CONFIG: &str = "train_config.toml";
+    /// Where the initial weights came from, when a run started from a checkpoint's.
+    pub const INIT: &str = "init.json";
     /// Per-step log.
     pub const LOG: &str = "log.csv";
     /// Per-epoch validation log.
@@ -300,6 +307,12 @@ pub fn train(
                 .into(),
         });
     }
+    if opts.resume && opts.init.is_some() {
+        return Err(DataError::Option {
+            field: "init",
+            reason: "it starts a new run from other weights, and a resumed run has its own: choose one".into(),
+        });
+    }
     if opts.resume {
         // the state names the digests of the files it was saved with
         let path = out.join(files::STATE);
@@ -318,6 +331,10 @@ pub fn train(
         let opath = out.join(files::OPTIMIZER);
         optim = optim.load(&opath).map_err(|e| DataError::BadFile { path: opath, reason: e.to_string() })?;
         saved = Some(state);
+    } else if let Some(dir) = &opts.init {
+        model = load_checkpoint(model, &dir.join(files::MODEL))?;
+        average = cfg.optim.ema_decay.map(|d| WeightAverage::new(d, &model));
+        write_init_record(out, dir)?;
     }
     let (roots, val_sessions) = index_roots(cfg, opts)?;
     let val = eval_frames(&val_sessions, &cfg.data, &cfg.net, 1, cfg.val_frames);
@@ -445,6 +462,17 @@ pub fn train(
         }
     }
     Ok(TrainOutcome::Finished)
+}
+
+/// Where a run started with [`TrainOptions::init`] came from: `init.json` in the output
+/// folder, with the weights' path and digest.
+fn write_init_record(out: &Path, dir: &Path) -> DataResult<()> {
+    let bpk = dir.join(files::MODEL).with_extension("bpk");
+    let digest = foresee_io::digest::sha256_file(&bpk).map_err(io_err(&bpk))?;
+    let record = serde_json::json!({ "init": dir.display().to_string(), "weights_sha256": digest });
+    let path = out.join(files::INIT);
+    let text = serde_json::to_string_pretty(&record).unwrap_or_default();
+    foresee_io::atomic::write_bytes_atomic(&path, text.as_bytes()).map_err(io_err(&path))
 }
 
 /// The folder a checkpoint is written into before it replaces the one in the output folder.

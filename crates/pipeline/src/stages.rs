@@ -266,6 +266,7 @@ pub fn train_run(cfg: &TrainConfig, data: TrainData, dir: &Path, label: &str, ob
         out: dir.to_path_buf(),
         resume: state.is_some(),
         force: false,
+        init: None,
         stop: &stop,
         device: foresee_net::ComputeDevice::Cpu,
         engine: None,

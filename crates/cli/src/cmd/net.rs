@@ -92,6 +92,11 @@ pub struct TrainArgs {
     /// refused: continue it with --resume).
     #[arg(long, conflicts_with = "resume")]
     pub force: bool,
+    /// Start from the weights of this training folder (e.g. `models/cpu`): fine-tuning on
+    /// your own sessions, or a longer training in a new folder with a new schedule. The
+    /// optimiser and the schedule start afresh; the network config must match.
+    #[arg(long, conflicts_with = "resume", value_name = "DIR")]
+    pub init: Option<std::path::PathBuf>,
     /// Sessions held out for validation, comma separated.
     #[arg(long, value_delimiter = ',')]
     pub val_sessions: Vec<String>,
@@ -311,10 +316,14 @@ pub fn train(a: TrainArgs) -> Result<()> {
         out: a.out.clone(),
         resume: a.resume,
         force: a.force,
+        init: a.init.clone(),
         stop: &stop,
         device: a.device,
         engine: a.engine,
     };
+    if let Some(dir) = &a.init {
+        crate::progress::note(&bar, a.quiet, format!("starting from the weights of {}", dir.display()));
+    }
     let mut frames_done = 0usize;
     let started = std::time::Instant::now();
     let outcome = foresee_net::training::train(&cfg, &opts, &mut |e| match e {
