@@ -111,6 +111,7 @@ const BROKEN_PIPE_STATUS: i32 = 141;
 
 fn main() {
     quiet_on_broken_pipe();
+    foresee_core::memory::retain_freed_memory();
     let cli = Cli::parse();
     init_logging(cli.verbose);
     if let Err(err) = run(cli) {

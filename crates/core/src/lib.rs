@@ -9,6 +9,7 @@
 pub mod bench;
 pub mod cloud;
 pub mod label;
+pub mod memory;
 pub mod pose;
 pub mod stamp;
 pub mod voxel;

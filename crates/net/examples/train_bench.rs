@@ -111,6 +111,10 @@ fn run(path: Path, cfg: &TrainConfig, batches: &[Owned]) -> (Vec<f64>, Vec<f32>)
 }
 
 fn main() {
+    // as `foresee` runs (both engines alike); `TRAIN_BENCH_GLIBC_DEFAULTS=1`: glibc's defaults
+    if std::env::var_os("TRAIN_BENCH_GLIBC_DEFAULTS").is_none() {
+        foresee_core::memory::retain_freed_memory();
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cfg = TrainConfig { net: NetConfig::cpu(), max_batch_frames: 1, ..TrainConfig::default() };
     let steps: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(12);
