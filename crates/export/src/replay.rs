@@ -16,8 +16,8 @@ use foresee_core::{Iso3, Stamp};
 use nalgebra::Vector3;
 
 use crate::foxglove::{self, Person};
-use crate::session::Channels;
-use crate::{ChannelCount, ExportError, McapSummary};
+use crate::session::{mcap_error, write_mcap};
+use crate::{ExportError, McapSummary};
 
 /// The topics of a replay, in channel order.
 pub const REPLAY_TOPICS: [&str; 4] = ["/tf", "/people", "/plan/trajectory", "/risk/dynamic"];
@@ -66,69 +66,44 @@ pub fn write_replay_mcap<'a>(
         [a, b, ..] => (b.t_s - a.t_s).max(1e-3),
         _ => 0.1,
     };
-    let mcap_err = |e: mcap::McapError| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() };
-    let mut channels = Vec::new();
+    let mcap_err = |e: mcap::McapError| mcap_error(out, e);
     let mut points = 0u64;
-    let mut failure: Option<ExportError> = None;
-    let written = foresee_io::atomic::write_atomic(out, |file| {
-        let mut run = || -> Result<Vec<ChannelCount>, ExportError> {
-            let options = mcap::WriteOptions::new().compression(None).profile("").library("foresee");
-            let mut writer = options.create(&mut *file).map_err(mcap_err)?;
-            let channels = [
-                (REPLAY_TOPICS[0], foxglove::frame_transform_schema()),
-                (REPLAY_TOPICS[1], foxglove::scene_update_schema()),
-                (REPLAY_TOPICS[2], foxglove::point_cloud_schema()),
-                (REPLAY_TOPICS[3], foxglove::grid_schema()),
-            ];
-            let mut ch = Channels::add(&mut writer, &channels).map_err(mcap_err)?;
-            for f in &frames {
-                let stamp = Stamp::from_secs_f64(f.t_s.max(0.0));
-                let t = stamp.0 as u64;
-                let [x, y, yaw] = f.robot;
-                let base = Iso3::new(Vector3::new(x, y, 0.0), Vector3::new(0.0, 0.0, yaw));
-                ch.write(&mut writer, 0, t, &foxglove::frame_transform(stamp, "map", "base_link", &base))
-                    .map_err(mcap_err)?;
-                let people: Vec<Person> = f
-                    .people
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| Person {
-                        id: i as u32,
-                        xy: [f64::from(p[0]), f64::from(p[1])],
-                        height_m: PERSON_HEIGHT_M,
-                        moving: true,
-                    })
-                    .collect();
-                ch.write(&mut writer, 1, t, &foxglove::scene_update(stamp, "map", &people, cycle_s))
-                    .map_err(mcap_err)?;
-                let xyz: Vec<[f32; 3]> = f.trajectory.iter().map(|p| [p[0], p[1], 0.05]).collect();
-                points += xyz.len() as u64;
-                ch.write(&mut writer, 2, t, &foxglove::point_cloud(stamp, "map", &xyz, None)).map_err(mcap_err)?;
-                if let Some(r) = f.risk {
-                    let fields = [("dynamic_max".to_string(), r.data.to_vec())];
-                    let m = foxglove::grid(stamp, "map", r.origin_xy, r.cells, r.cell_m, &fields);
-                    ch.write(&mut writer, 3, t, &m).map_err(mcap_err)?;
-                }
-            }
-            writer.finish().map_err(mcap_err)?;
-            Ok(ch.written())
-        };
-        match run() {
-            Ok(c) => {
-                channels = c;
-                Ok(())
-            }
-            Err(e) => {
-                failure = Some(e);
-                Err(std::io::Error::other("export failed"))
+    let topics = [
+        (REPLAY_TOPICS[0], foxglove::frame_transform_schema()),
+        (REPLAY_TOPICS[1], foxglove::scene_update_schema()),
+        (REPLAY_TOPICS[2], foxglove::point_cloud_schema()),
+        (REPLAY_TOPICS[3], foxglove::grid_schema()),
+    ];
+    let (channels, bytes) = write_mcap(out, &topics, |writer, ch| {
+        for f in &frames {
+            let stamp = Stamp::from_secs_f64(f.t_s.max(0.0));
+            let t = stamp.0 as u64;
+            let [x, y, yaw] = f.robot;
+            let base = Iso3::new(Vector3::new(x, y, 0.0), Vector3::new(0.0, 0.0, yaw));
+            ch.write(writer, 0, t, &foxglove::frame_transform(stamp, "map", "base_link", &base)).map_err(mcap_err)?;
+            let people: Vec<Person> = f
+                .people
+                .iter()
+                .enumerate()
+                .map(|(i, p)| Person {
+                    id: i as u32,
+                    xy: [f64::from(p[0]), f64::from(p[1])],
+                    height_m: PERSON_HEIGHT_M,
+                    moving: true,
+                })
+                .collect();
+            ch.write(writer, 1, t, &foxglove::scene_update(stamp, "map", &people, cycle_s)).map_err(mcap_err)?;
+            let xyz: Vec<[f32; 3]> = f.trajectory.iter().map(|p| [p[0], p[1], 0.05]).collect();
+            points += xyz.len() as u64;
+            ch.write(writer, 2, t, &foxglove::point_cloud(stamp, "map", &xyz, None)).map_err(mcap_err)?;
+            if let Some(r) = f.risk {
+                let fields = [("dynamic_max".to_string(), r.data.to_vec())];
+                let m = foxglove::grid(stamp, "map", r.origin_xy, r.cells, r.cell_m, &fields);
+                ch.write(writer, 3, t, &m).map_err(mcap_err)?;
             }
         }
-    });
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    written.map_err(|e| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() })?;
-    let bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+        Ok(())
+    })?;
     Ok(McapSummary { path: out.to_path_buf(), frames: frames.len(), points, channels, bytes })
 }
 

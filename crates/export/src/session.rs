@@ -240,6 +240,52 @@ impl Channels {
     }
 }
 
+/// The MCAP writer that [`write_mcap`] gives its body.
+pub(crate) type McapWriter<'f> = mcap::Writer<&'f mut std::io::BufWriter<std::fs::File>>;
+
+/// An `mcap` error while writing `out`.
+pub(crate) fn mcap_error(out: &Path, e: mcap::McapError) -> ExportError {
+    ExportError::Write { path: out.to_path_buf(), reason: e.to_string() }
+}
+
+/// Writes the MCAP file `out` as one atomic step: a JSON channel per `(topic, schema)`, in
+/// this order, then the messages `body` writes on them. A failure anywhere leaves `out` as it
+/// was (a partial file never replaces a good one) and is returned as it is. Gives the
+/// messages written per channel and the file's size.
+pub(crate) fn write_mcap(
+    out: &Path,
+    channels: &[(&str, Schema)],
+    body: impl FnOnce(&mut McapWriter<'_>, &mut Channels) -> Result<(), ExportError>,
+) -> Result<(Vec<ChannelCount>, u64), ExportError> {
+    let mut outcome: Option<Result<Vec<ChannelCount>, ExportError>> = None;
+    let written = foresee_io::atomic::write_atomic(out, |file| {
+        let r = fill(file, out, channels, body);
+        let failed = r.is_err();
+        outcome = Some(r);
+        if failed { Err(std::io::Error::other("export failed")) } else { Ok(()) }
+    });
+    // the body's own error first; then the file's (the temporary file not created, say)
+    let counts = outcome.transpose()?;
+    written.map_err(|e| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() })?;
+    let bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+    Ok((counts.unwrap_or_default(), bytes))
+}
+
+/// [`write_mcap`]'s writing, into the temporary file.
+fn fill(
+    file: &mut std::io::BufWriter<std::fs::File>,
+    out: &Path,
+    channels: &[(&str, Schema)],
+    body: impl FnOnce(&mut McapWriter<'_>, &mut Channels) -> Result<(), ExportError>,
+) -> Result<Vec<ChannelCount>, ExportError> {
+    let options = mcap::WriteOptions::new().compression(None).profile("").library("foresee");
+    let mut writer = options.create(file).map_err(|e| mcap_error(out, e))?;
+    let mut ch = Channels::add(&mut writer, channels).map_err(|e| mcap_error(out, e))?;
+    body(&mut writer, &mut ch)?;
+    writer.finish().map_err(|e| mcap_error(out, e))?;
+    Ok(ch.written())
+}
+
 /// Writes `session` of `dataset` to `out` as MCAP (see the crate documentation for the
 /// topics), with `predictions` (any stamps; each is written at its own stamp) on
 /// `/sogm/dynamic`. `progress(done, total)` is called after each frame.
@@ -279,86 +325,65 @@ pub fn write_session_mcap(
         _ => 0.1,
     };
 
-    let mut failure: Option<ExportError> = None;
     let mut summary = McapSummary { path: out.to_path_buf(), frames: 0, points: 0, channels: Vec::new(), bytes: 0 };
-    let written = foresee_io::atomic::write_atomic(out, |file| {
-        let mut run = || -> Result<Vec<ChannelCount>, ExportError> {
-            let mcap_err = |e: mcap::McapError| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() };
-            let options = mcap::WriteOptions::new().compression(None).profile("").library("foresee");
-            let mut writer = options.create(&mut *file).map_err(mcap_err)?;
-            let channels = [
-                (TOPICS[0], foxglove::frame_transform_schema()),
-                (TOPICS[1], foxglove::point_cloud_schema()),
-                (TOPICS[2], foxglove::scene_update_schema()),
-                (TOPICS[3], foxglove::grid_schema()),
-            ];
-            let mut ch = Channels::add(&mut writer, &channels).map_err(mcap_err)?;
-            let t0 = time_ns(frames[0].stamp)?;
-            let mount = foxglove::frame_transform(frames[0].stamp, "base_link", "lidar", &opts.base_from_sensor);
-            ch.write(&mut writer, 0, t0, &mount).map_err(mcap_err)?;
-            let mut reader = PlyReader::new();
-            let mut predictions: Vec<&CentredSogm> = predictions.iter().collect();
-            predictions.sort_by_key(|p| p.stamp);
-            let mut next_prediction = 0;
-            for (i, f) in frames.iter().enumerate() {
-                let t = time_ns(f.stamp)?;
-                // predictions up to this frame go first, at their own stamps
-                while next_prediction < predictions.len() && predictions[next_prediction].stamp <= f.stamp {
-                    let p = predictions[next_prediction];
-                    ch.write(&mut writer, 3, time_ns(p.stamp)?, &grid_message(p)).map_err(mcap_err)?;
-                    next_prediction += 1;
+    let channels = [
+        (TOPICS[0], foxglove::frame_transform_schema()),
+        (TOPICS[1], foxglove::point_cloud_schema()),
+        (TOPICS[2], foxglove::scene_update_schema()),
+        (TOPICS[3], foxglove::grid_schema()),
+    ];
+    let mcap_err = |e: mcap::McapError| mcap_error(out, e);
+    let (counts, bytes) = write_mcap(out, &channels, |writer, ch| {
+        let t0 = time_ns(frames[0].stamp)?;
+        let mount = foxglove::frame_transform(frames[0].stamp, "base_link", "lidar", &opts.base_from_sensor);
+        ch.write(writer, 0, t0, &mount).map_err(mcap_err)?;
+        let mut reader = PlyReader::new();
+        let mut predictions: Vec<&CentredSogm> = predictions.iter().collect();
+        predictions.sort_by_key(|p| p.stamp);
+        let mut next_prediction = 0;
+        for (i, f) in frames.iter().enumerate() {
+            let t = time_ns(f.stamp)?;
+            // predictions up to this frame go first, at their own stamps
+            while next_prediction < predictions.len() && predictions[next_prediction].stamp <= f.stamp {
+                let p = predictions[next_prediction];
+                ch.write(writer, 3, time_ns(p.stamp)?, &grid_message(p)).map_err(mcap_err)?;
+                next_prediction += 1;
+            }
+            let base = trajectory.at(f.stamp).ok_or_else(|| ExportError::NoPose {
+                session: session.into(),
+                stamp: f.stamp,
+                poses: pose_path.clone(),
+            })?;
+            ch.write(writer, 0, t, &foxglove::frame_transform(f.stamp, "map", "base_link", &base)).map_err(mcap_err)?;
+            let cloud = reader.read_cloud(&f.path)?;
+            let xyz: Vec<[f32; 3]> =
+                cloud.x.iter().zip(&cloud.y).zip(&cloud.z).map(|((&x, &y), &z)| [x, y, z]).collect();
+            let label_path = s.annotated_frame_path(f.stamp);
+            let labels: Option<Vec<u8>> = if label_path.exists() {
+                let l = foresee_io::labels::read_labels(&mut reader, &label_path)?;
+                if l.len() != xyz.len() {
+                    return Err(ExportError::LabelCount { path: label_path, labels: l.len(), points: xyz.len() });
                 }
-                let base = trajectory.at(f.stamp).ok_or_else(|| ExportError::NoPose {
-                    session: session.into(),
-                    stamp: f.stamp,
-                    poses: pose_path.clone(),
-                })?;
-                ch.write(&mut writer, 0, t, &foxglove::frame_transform(f.stamp, "map", "base_link", &base))
-                    .map_err(mcap_err)?;
-                let cloud = reader.read_cloud(&f.path)?;
-                let xyz: Vec<[f32; 3]> =
-                    cloud.x.iter().zip(&cloud.y).zip(&cloud.z).map(|((&x, &y), &z)| [x, y, z]).collect();
-                let label_path = s.annotated_frame_path(f.stamp);
-                let labels: Option<Vec<u8>> = if label_path.exists() {
-                    let l = foresee_io::labels::read_labels(&mut reader, &label_path)?;
-                    if l.len() != xyz.len() {
-                        return Err(ExportError::LabelCount { path: label_path, labels: l.len(), points: xyz.len() });
-                    }
-                    Some(l.into_iter().map(|l: Label| l as u8).collect())
-                } else {
-                    None
-                };
-                let m = foxglove::point_cloud(f.stamp, "lidar", &xyz, labels.as_deref());
-                ch.write(&mut writer, 1, t, &m).map_err(mcap_err)?;
-                if let Some(p) = people.get(&f.stamp) {
-                    let m = foxglove::scene_update(f.stamp, "map", p, frame_dt_s * opts.every.max(1) as f64);
-                    ch.write(&mut writer, 2, t, &m).map_err(mcap_err)?;
-                }
-                summary.frames += 1;
-                summary.points += xyz.len() as u64;
-                progress(i + 1, frames.len());
+                Some(l.into_iter().map(|l: Label| l as u8).collect())
+            } else {
+                None
+            };
+            let m = foxglove::point_cloud(f.stamp, "lidar", &xyz, labels.as_deref());
+            ch.write(writer, 1, t, &m).map_err(mcap_err)?;
+            if let Some(p) = people.get(&f.stamp) {
+                let m = foxglove::scene_update(f.stamp, "map", p, frame_dt_s * opts.every.max(1) as f64);
+                ch.write(writer, 2, t, &m).map_err(mcap_err)?;
             }
-            for p in &predictions[next_prediction..] {
-                ch.write(&mut writer, 3, time_ns(p.stamp)?, &grid_message(p)).map_err(mcap_err)?;
-            }
-            writer.finish().map_err(mcap_err)?;
-            Ok(ch.written())
-        };
-        match run() {
-            Ok(channels) => {
-                summary.channels = channels;
-                Ok(())
-            }
-            Err(e) => {
-                failure = Some(e);
-                Err(std::io::Error::other("export failed"))
-            }
+            summary.frames += 1;
+            summary.points += xyz.len() as u64;
+            progress(i + 1, frames.len());
         }
-    });
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    written.map_err(|e| ExportError::Write { path: out.to_path_buf(), reason: e.to_string() })?;
-    summary.bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+        for p in &predictions[next_prediction..] {
+            ch.write(writer, 3, time_ns(p.stamp)?, &grid_message(p)).map_err(mcap_err)?;
+        }
+        Ok(())
+    })?;
+    summary.channels = counts;
+    summary.bytes = bytes;
     Ok(summary)
 }
