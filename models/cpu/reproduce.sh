@@ -34,7 +34,7 @@ done
 train=$(cat "$here/train_sessions.txt")
 resume=()
 [ -f "$work/train/train_state.json" ] && resume=(--resume)
-"$foresee" train "$root" --preset cpu --config "$here/train_config.toml" --sessions "$train" \
+"$foresee" train "$root" --config "$here/train_config.toml" --sessions "$train" \
   --val-sessions 2025-01-09_12-20-00 --out "$work/train" --quiet "${resume[@]}"
 
 # 4. the evaluation table (standard and original-code AP) on the test session
