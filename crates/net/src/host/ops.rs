@@ -280,11 +280,14 @@ impl Moments {
 pub(crate) fn back_sums(d: &[f32], z: &[f32], st: &BnStats) -> Vec<f64> {
     let c = st.mean.len();
     let (mut s1, mut s2) = (vec![0.0f32; c], vec![0.0f32; c]);
+    let (mean, inv) = (&st.mean[..c], &st.inv[..c]);
+    let (t1, t2) = (&mut s1[..c], &mut s2[..c]);
     for (dr, zr) in d.chunks_exact(c).zip(z.chunks_exact(c)) {
+        let (dr, zr) = (&dr[..c], &zr[..c]);
         for j in 0..c {
-            let xh = (zr[j] - st.mean[j]) * st.inv[j];
-            s1[j] += dr[j];
-            s2[j] += dr[j] * xh;
+            let xh = (zr[j] - mean[j]) * inv[j];
+            t1[j] += dr[j];
+            t2[j] += dr[j] * xh;
         }
     }
     s1.into_iter().chain(s2).map(f64::from).collect()
@@ -463,9 +466,12 @@ impl LinBn {
             let res = residual.map(|r| &r[blk * ROWS * o..blk * ROWS * o + y.len()]);
             match &st {
                 Some(st) => {
+                    // every slice cut to `o`: no bounds checks, and the loop vectorizes
+                    let (a, b) = (&st.a[..o], &st.b[..o]);
                     for (yr, zr) in y.chunks_exact_mut(o).zip(z.chunks_exact(o)) {
+                        let (yr, zr) = (&mut yr[..o], &zr[..o]);
                         for j in 0..o {
-                            yr[j] = st.a[j] * zr[j] + st.b[j];
+                            yr[j] = a[j] * zr[j] + b[j];
                         }
                     }
                 }
@@ -566,11 +572,23 @@ impl LinBn {
             let src_d: &[f32] = du.map_or(&[], |u| &u[at..at + d.len()]);
             match (&coeffs, &out.st) {
                 (Some([k, md, mx]), Some(st)) => {
-                    for (r, (dr, zr)) in d.chunks_exact_mut(o).zip(out.z[at..].chunks_exact(o)).enumerate() {
-                        for j in 0..o {
-                            let g = if src_d.is_empty() { dr[j] } else { src_d[r * o + j] };
-                            let xh = (zr[j] - st.mean[j]) * st.inv[j];
-                            dr[j] = k[j] * (g - md[j] - xh * mx[j]);
+                    let (k, md, mx, mean, inv) = (&k[..o], &md[..o], &mx[..o], &st.mean[..o], &st.inv[..o]);
+                    let rows = d.chunks_exact_mut(o).zip(out.z[at..].chunks_exact(o));
+                    if src_d.is_empty() {
+                        for (dr, zr) in rows {
+                            let (dr, zr) = (&mut dr[..o], &zr[..o]);
+                            for j in 0..o {
+                                let xh = (zr[j] - mean[j]) * inv[j];
+                                dr[j] = k[j] * (dr[j] - md[j] - xh * mx[j]);
+                            }
+                        }
+                    } else {
+                        for ((dr, zr), gr) in rows.zip(src_d.chunks_exact(o)) {
+                            let (dr, zr, gr) = (&mut dr[..o], &zr[..o], &gr[..o]);
+                            for j in 0..o {
+                                let xh = (zr[j] - mean[j]) * inv[j];
+                                dr[j] = k[j] * (gr[j] - md[j] - xh * mx[j]);
+                            }
                         }
                     }
                 }
