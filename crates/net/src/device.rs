@@ -42,7 +42,7 @@ fn cuda(index: usize) -> Result<Device, NetError> {
     Err(NetError::DeviceUnavailable {
         device: ComputeDevice::Cuda(index).to_string(),
         reason: "this build has no CUDA backend; rebuild with `cargo build --release --features foresee-net/cuda` \
-                 (needs the CUDA toolkit at run time, and network access at build time for cubecl's LLVM bundle)"
+                 (at run time: the NVIDIA driver, NVRTC and the CUDA headers under CUDA_PATH)"
             .into(),
     })
 }
