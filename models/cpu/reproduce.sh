@@ -5,7 +5,7 @@
 #
 #   models/cpu/reproduce.sh [WORKDIR]        (default: out/models-cpu)
 #
-# About 25 min of recording and annotation and 70–80 min of training on 2 cores.
+# About 25 min of recording and annotation and 2.5 h of training on 2 cores.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 repo="$(cd "$here/../.." && pwd)"
@@ -29,14 +29,20 @@ done
   --refine 2025-01-05_05-10-00,2025-01-05_06-10-00 --map-name annotation_map --ray-every 2 --quiet
 "$foresee" annotate "$root" --map annotation_map --config "$here/annotate.toml" --quiet
 
-# 3. training: 19 sessions, validation on seed 204's session; the test session (seed 299) is
-#    never seen
+# 3. training, in two runs: 19 sessions, validation on seed 204's session; the test session
+#    (seed 299) is never seen. The first run: 24 × 500 one-frame steps (learning rate 0.01,
+#    ×0.93 an epoch); the second starts from its weights with a new schedule (0.005, ×0.95 an
+#    epoch) and another sampler seed, 32 × 500 steps
 train=$(cat "$here/train_sessions.txt")
 resume=()
 [ -f "$work/train/train_state.json" ] && resume=(--resume)
-"$foresee" train "$root" --config "$here/train_config.toml" --sessions "$train" \
+"$foresee" train "$root" --config "$here/train_config_1.toml" --sessions "$train" \
   --val-sessions 2025-01-09_12-20-00 --out "$work/train" --quiet "${resume[@]}"
+resume=(--init "$work/train")
+[ -f "$work/train2/train_state.json" ] && resume=(--resume)
+"$foresee" train "$root" --config "$here/train_config.toml" --sessions "$train" \
+  --val-sessions 2025-01-09_12-20-00 --out "$work/train2" --quiet "${resume[@]}"
 
 # 4. the evaluation table (standard and original-code AP) on the test session
-"$foresee" eval sogm "$root" --checkpoint "$work/train" --sessions 2025-01-13_11-20-00 --every 5 \
+"$foresee" eval sogm "$root" --checkpoint "$work/train2" --sessions 2025-01-13_11-20-00 --every 5 \
   --quiet | tee "$work/eval_test.txt"

@@ -49,31 +49,30 @@ fn losses(dir: &Path) -> Vec<(u64, f64)> {
 const TINY: &str = "steps_per_epoch = 3\nbatch_points = 6000\nval_frames = 3\n\
 [data]\nradius_m = 4.0\nreference_dynamic_selection = false\n";
 
-/// The training command of `models/cpu/reproduce.sh`, with its flags as the script gives them,
-/// resolves the shipped config (a `--preset` beside a config with a `[net]` section is
+/// The training commands of `models/cpu/reproduce.sh`, with their flags as the script gives
+/// them, resolve the shipped configs (a `--preset` beside a config with a `[net]` section is
 /// refused, and the script once had both).
 #[test]
-fn the_shipped_training_command_resolves_its_config() {
+fn the_shipped_training_commands_resolve_their_configs() {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let script = std::fs::read_to_string(repo.join("models/cpu/reproduce.sh")).unwrap();
-    let line = script.lines().find(|l| l.contains("train \"$root\"")).expect("a train command");
+    let here = repo.join("models/cpu");
+    let script = std::fs::read_to_string(here.join("reproduce.sh")).unwrap();
+    let lines: Vec<&str> = script.lines().filter(|l| l.contains("train \"$root\"")).collect();
+    assert_eq!(lines.len(), 2, "two training runs");
     let dir = tempfile::tempdir().unwrap();
-    let cfg = repo.join("models/cpu/train_config.toml");
-    let mut args = vec!["train".to_string(), dir.path().display().to_string()];
-    if let Some(rest) = line.split("--preset ").nth(1) {
-        args.extend(["--preset".into(), rest.split_whitespace().next().unwrap().to_string()]);
+    for line in lines {
+        let name = line.split("--config \"$here/").nth(1).and_then(|r| r.split('"').next()).expect("--config");
+        let mut args = vec!["train".to_string(), dir.path().display().to_string()];
+        if let Some(rest) = line.split("--preset ").nth(1) {
+            args.extend(["--preset".into(), rest.split_whitespace().next().unwrap().to_string()]);
+        }
+        let cfg = here.join(name);
+        args.extend(["--config".into(), cfg.display().to_string(), "--out".into(), dir.path().join("t").display().to_string()]);
+        args.push("--print-config".into());
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let printed = ok(&refs);
+        assert!(printed.contains("preset = \"cpu\"") && printed.contains("steps_per_epoch = 500"), "{name}: {printed}");
     }
-    assert!(line.contains("--config \"$here/train_config.toml\""), "{line}");
-    args.extend([
-        "--config".into(),
-        cfg.display().to_string(),
-        "--out".into(),
-        dir.path().join("t").display().to_string(),
-    ]);
-    args.push("--print-config".into());
-    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-    let printed = ok(&refs);
-    assert!(printed.contains("preset = \"cpu\"") && printed.contains("steps_per_epoch = 500"), "{printed}");
 }
 
 #[test]
