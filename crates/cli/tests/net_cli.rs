@@ -67,7 +67,12 @@ fn the_shipped_training_commands_resolve_their_configs() {
             args.extend(["--preset".into(), rest.split_whitespace().next().unwrap().to_string()]);
         }
         let cfg = here.join(name);
-        args.extend(["--config".into(), cfg.display().to_string(), "--out".into(), dir.path().join("t").display().to_string()]);
+        args.extend([
+            "--config".into(),
+            cfg.display().to_string(),
+            "--out".into(),
+            dir.path().join("t").display().to_string(),
+        ]);
         args.push("--print-config".into());
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
         let printed = ok(&refs);
